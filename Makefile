@@ -1,0 +1,51 @@
+# glider-replay: every target depends on the project's virtual environment.
+PYTHON_SYS ?= python3.11
+VENV       := .venv
+PY         := $(VENV)/bin/python
+STAMP      := $(VENV)/.installed
+CATALOG    ?= catalog/deployments
+OUT        ?= out
+DEPLOYMENT ?=
+MISSIONS   ?=
+SCHEDULER  ?=
+MISSION    ?=
+
+RUN_ARGS := $(if $(DEPLOYMENT),$(CATALOG)/$(DEPLOYMENT).toml,$(CATALOG)) --out $(OUT) \
+            $(if $(MISSIONS),--missions $(MISSIONS)) $(if $(SCHEDULER),--scheduler $(SCHEDULER))
+
+.PHONY: install all test bench verify view screenshot clean
+
+install: $(STAMP)
+
+$(STAMP): pyproject.toml
+	$(PYTHON_SYS) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e '.[test]'
+	touch $(STAMP)
+
+## all: run every stage on every deployment of the catalog (the synthetic demo on a fresh clone)
+all: $(STAMP)
+	$(PY) -m pipeline run $(RUN_ARGS)
+
+## test: the test suite (pytest)
+test: $(STAMP)
+	$(PY) -m pytest -q
+
+## bench: the benchmarks the issues ask for, baseline and ours in one run
+bench: $(STAMP)
+	$(PY) -m bench
+
+## verify: rerun rrd verify and rerun mcap check --full on every replay file written
+verify: $(STAMP)
+	$(PY) -m pipeline verify $(OUT)
+
+## view: open the Rerun viewer on one mission's replay (MISSION=name [DEPLOYMENT=name])
+view: $(STAMP)
+	$(PY) -m pipeline view $(OUT) $(if $(DEPLOYMENT),--deployment $(DEPLOYMENT)) $(if $(MISSION),--mission $(MISSION))
+
+## screenshot: render one mission headless with the Rerun viewer into docs/replay.png
+screenshot: $(STAMP)
+	$(PY) -m pipeline view $(OUT) $(if $(DEPLOYMENT),--deployment $(DEPLOYMENT)) $(if $(MISSION),--mission $(MISSION)) --screenshot docs/replay.png
+
+clean:
+	rm -rf $(OUT) build

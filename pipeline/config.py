@@ -1,0 +1,108 @@
+"""Typed parameters shared by the stages. The catalog (``pipeline.run.catalog``) builds them
+from TOML and validates them; the CLI builds them from flags. Defaults are the paper's values."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+from pipeline.errors import ConfigError
+from pipeline.types import OceanKind, OceanLocation, OnboardForm
+
+
+def _positive(name: str, value: float, *, allow_zero: bool = False) -> None:
+    ok = value >= 0 if allow_zero else value > 0
+    if not ok:
+        raise ConfigError(f"{name} must be {'>= 0' if allow_zero else '> 0'}, got {value!r}")
+
+
+@dataclass(frozen=True)
+class UkfNoise:
+    """Noise model of the dead-reckoning UKF (paper section "Dead reckoning error estimation").
+
+    Sensor accuracies are the paper's (PNI TCM2, SBE 41CP). The process noise is not given by the
+    paper; the defaults reproduce its published ellipses (see ``docs/ukf.md``).
+    """
+
+    heading_rms_deg: float = 1.0
+    roll_pitch_rms_deg: float = 0.2
+    attitude_rate_hz: float = 5.0
+    depth_rms_m: float = 2.03
+    pressure_rate_hz: float = 1.0
+    #: white-noise body acceleration spectral density, body x (forward), y (starboard), z (down)
+    q_v_mps2_per_s: tuple[float, float, float] = (0.56 * 1.28e-7, 1.28e-7, 1.28e-7)
+    #: white-noise angular-rate spectral density (rad^2/s), all axes
+    q_q_rad2_per_s: float = 1e-6
+    #: initial body-velocity variance ((m/s)^2)
+    v0_var_mps2: float = 1e-10
+
+    def __post_init__(self) -> None:
+        for k in ("heading_rms_deg", "roll_pitch_rms_deg", "attitude_rate_hz", "depth_rms_m",
+                  "pressure_rate_hz", "q_q_rad2_per_s"):
+            _positive(f"ukf.{k}", getattr(self, k))
+        _positive("ukf.v0_var_mps2", self.v0_var_mps2, allow_zero=True)
+        if len(self.q_v_mps2_per_s) != 3:
+            raise ConfigError(f"ukf.q_v_mps2_per_s needs 3 values (body x, y, z), got {self.q_v_mps2_per_s!r}")
+        for q in self.q_v_mps2_per_s:
+            _positive("ukf.q_v_mps2_per_s", q, allow_zero=True)
+
+
+@dataclass(frozen=True)
+class ReplayParams:
+    """Flight model and aiming options of the replay (issue: replay)."""
+
+    speed_mps: float = 0.75 / 3.6  # the paper's 0.75 km/h
+    pitch_deg: float = 26.0
+    default_max_depth_m: float = 60.0
+    #: use the segment's measured max depth when the data has one
+    use_measured_depth: bool = True
+    #: use the segment's measured pitch / speed when the data has them
+    use_measured_pitch: bool = False
+    use_measured_speed: bool = False
+    onboard_form: OnboardForm = "firmware"
+    #: None: from the mission's u_use_current_correction (on when unknown)
+    current_correction: bool | None = None
+    #: end segments on whole yos, as a glider does (off in the paper's computation)
+    whole_yos: bool = False
+    tolerance_m: float = 1.0
+    max_iterations: int = 30
+    #: integration step of the flight model (s)
+    time_step_s: float = 20.0
+    ukf: UkfNoise = field(default_factory=UkfNoise)
+
+    def __post_init__(self) -> None:
+        _positive("replay.speed_mps", self.speed_mps)
+        if not 0.0 < self.pitch_deg < 90.0:
+            raise ConfigError(f"replay.pitch_deg must be in (0, 90) degrees, got {self.pitch_deg!r}")
+        _positive("replay.default_max_depth_m", self.default_max_depth_m)
+        _positive("replay.tolerance_m", self.tolerance_m)
+        _positive("replay.time_step_s", self.time_step_s)
+        if self.max_iterations < 1:
+            raise ConfigError(f"replay.max_iterations must be >= 1, got {self.max_iterations!r}")
+        if self.onboard_form not in ("firmware", "exact"):
+            raise ConfigError(f"replay.onboard_form must be 'firmware' or 'exact', got {self.onboard_form!r}")
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class OceanSourceSpec:
+    """Where an ocean model's currents come from (catalog ``[ocean]`` tables).
+
+    ``location`` says how ``path`` is read: a local ``file``, a ``glob`` or ``directory`` of files,
+    an ``opendap`` URL, a URL/path ``template`` with ``{time:...}`` in it (one file per
+    ``template_step_h`` hours), or ``synthetic``: a field of the project's ROMS generator
+    (``synthetic`` options) written into the cache on first use.
+    """
+
+    name: str
+    location: OceanLocation
+    path: str = ""
+    kind: OceanKind = "roms"
+    template_step_h: float = 1.0
+    margin_deg: float = 0.05
+    synthetic: dict[str, Any] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)

@@ -1,0 +1,105 @@
+"""The one small interface every ocean reader implements (xarray-backend style):
+open (the reader's constructor / :func:`pipeline.ocean.open_reader`), ``coverage()``, ``sample()``.
+
+Analytic fields of :mod:`pipeline.ocean.zoo` implement the same interface, so the replay and the
+simulator take any of them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+from pipeline.types import SAMPLE_REASONS
+
+#: reason codes of :class:`Sample` (index into ``SAMPLE_REASONS``)
+OK, LAND, OUTSIDE_TIME, OUTSIDE_SPACE, BELOW_BOTTOM = range(len(SAMPLE_REASONS))
+
+
+@dataclass(frozen=True)
+class Coverage:
+    """What an ocean source covers: times (UTC, numpy datetime64[ns]), a lat/lon box (deg),
+    and the deepest level (m, positive down; inf for depth-independent fields)."""
+
+    time_start: np.datetime64
+    time_end: np.datetime64
+    lat_min_deg: float
+    lat_max_deg: float
+    lon_min_deg: float
+    lon_max_deg: float
+    max_depth_m: float = float("inf")
+
+
+@dataclass(frozen=True)
+class Sample:
+    """Currents at sample points. ``u_east_mps`` / ``v_north_mps`` are NaN where ``reason`` != OK;
+    ``reason`` holds codes OK, LAND, OUTSIDE_TIME, OUTSIDE_SPACE, BELOW_BOTTOM."""
+
+    u_east_mps: np.ndarray
+    v_north_mps: np.ndarray
+    reason: np.ndarray
+
+    @property
+    def ok(self) -> np.ndarray:
+        return self.reason == OK
+
+    def reason_names(self) -> np.ndarray:
+        return np.asarray(SAMPLE_REASONS, dtype=object)[self.reason]
+
+
+@runtime_checkable
+class OceanReader(Protocol):
+    """An ocean source opened for sampling."""
+
+    name: str
+    #: True when the currents come from the project's synthetic generator (said in all outputs)
+    synthetic: bool
+    #: provenance and assumed parameters (written into outputs)
+    attrs: dict[str, Any]
+
+    def coverage(self) -> Coverage: ...
+
+    def sample(self, times: np.ndarray, lats: np.ndarray, lons: np.ndarray, depths: np.ndarray) -> Sample:
+        """Currents at points. ``times``: datetime64[ns] (UTC); ``lats``/``lons``: deg;
+        ``depths``: m, positive down. All broadcast to one shape; vectorised."""
+        ...
+
+
+@dataclass
+class AnalyticField:
+    """Base of analytic fields: subclasses define ``velocity(t_s, lat, lon, depth)`` with
+    t_s = seconds since ``epoch``; coverage is unbounded unless set."""
+
+    name: str = "analytic"
+    epoch: np.datetime64 = field(default_factory=lambda: np.datetime64("2009-01-01T00:00:00", "ns"))
+    synthetic: bool = True
+    attrs: dict[str, Any] = field(default_factory=dict)
+
+    def coverage(self) -> Coverage:
+        return Coverage(np.datetime64("1900-01-01", "ns"), np.datetime64("2200-01-01", "ns"), -90, 90, -180, 180)
+
+    def velocity(self, t_s, lat, lon, depth) -> tuple[np.ndarray, np.ndarray]:
+        raise NotImplementedError
+
+    def sample(self, times, lats, lons, depths) -> Sample:
+        times, lats, lons, depths = np.broadcast_arrays(
+            np.asarray(times, dtype="datetime64[ns]"), np.asarray(lats, float), np.asarray(lons, float),
+            np.asarray(depths, float))
+        t_s = (times - self.epoch).astype("timedelta64[ns]").astype(np.int64) / 1e9
+        u, v = self.velocity(t_s, lats, lons, depths)
+        u = np.broadcast_to(np.asarray(u, float), lats.shape).copy()
+        v = np.broadcast_to(np.asarray(v, float), lats.shape).copy()
+        return Sample(u, v, np.zeros(lats.shape, dtype=np.int8))
+
+
+@dataclass
+class UniformCurrent(AnalyticField):
+    """The same current everywhere and always."""
+
+    u_east_mps: float = 0.0
+    v_north_mps: float = 0.0
+
+    def velocity(self, t_s, lat, lon, depth):
+        return np.full(np.shape(lat), self.u_east_mps), np.full(np.shape(lat), self.v_north_mps)

@@ -1,0 +1,249 @@
+"""Parquet schemas of every table the pipeline writes: one source of truth.
+
+Each column carries its unit and meaning in the field metadata; ``docs/schema.md`` is
+rendered from here (``python -m pipeline.schema > docs/schema.md``; a test keeps them equal).
+Times are ``timestamp[ns, UTC]``; latitudes/longitudes are decimal degrees (WGS84).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import pyarrow as pa
+
+UTC = pa.timestamp("ns", tz="UTC")
+F64, I32, I64, STR, BOOL = pa.float64(), pa.int32(), pa.int64(), pa.string(), pa.bool_()
+
+
+@dataclass(frozen=True)
+class Col:
+    name: str
+    type: pa.DataType
+    unit: str
+    doc: str
+
+
+@dataclass(frozen=True)
+class Table:
+    name: str
+    path: str
+    doc: str
+    cols: tuple[Col, ...]
+
+    @property
+    def schema(self) -> pa.Schema:
+        return pa.schema(
+            [pa.field(c.name, c.type, metadata={"unit": c.unit, "doc": c.doc}) for c in self.cols]
+        )
+
+    @property
+    def names(self) -> list[str]:
+        return [c.name for c in self.cols]
+
+
+_ID = (
+    Col("deployment", STR, "", "deployment name (catalog descriptor or --deployment)"),
+    Col("glider", STR, "", "glider name (Vehicle Name, or the file-name prefix)"),
+    Col("mission", STR, "", "mission id: <glider>-<year>-<yday>-<mission> (Slocum file names / MissionNum)"),
+)
+
+SURFACINGS = Table(
+    "surfacings",
+    "surfacings.parquet",
+    "One row per surfacing (a stay at the surface with at least one good GPS fix), ordered in time.",
+    _ID
+    + (
+        Col("surfacing_id", I32, "", "0-based index of the surfacing within its mission, in time order"),
+        Col("time_utc", UTC, "UTC", "time of the first good GPS fix of the surfacing"),
+        Col("gps_lat_deg", F64, "deg", "latitude of the first good GPS fix (end of the previous dive)"),
+        Col("gps_lon_deg", F64, "deg", "longitude of the first good GPS fix"),
+        Col("last_fix_time_utc", UTC, "UTC", "time of the last good GPS fix before the next dive (L)"),
+        Col("last_fix_lat_deg", F64, "deg", "latitude of the last good GPS fix before the next dive (L)"),
+        Col("last_fix_lon_deg", F64, "deg", "longitude of the last good GPS fix before the next dive (L)"),
+        Col("n_fixes", I32, "", "number of good GPS fixes in this surfacing"),
+        Col("dr_lat_deg", F64, "deg", "dead-reckoned latitude on arrival at the surface (NaN when not logged)"),
+        Col("dr_lon_deg", F64, "deg", "dead-reckoned longitude on arrival at the surface (NaN when not logged)"),
+        Col("wpt_lat_deg", F64, "deg", "goal waypoint the glider will steer to on the NEXT dive (c_wpt_lat / dialog Waypoint)"),
+        Col("wpt_lon_deg", F64, "deg", "goal waypoint longitude for the next dive"),
+        Col("wpt_range_m", F64, "m", "range to the waypoint as printed in the surface dialog (NaN when none)"),
+        Col("wpt_bearing_deg", F64, "deg", "bearing to the waypoint as printed in the surface dialog (NaN when none)"),
+        Col("water_vx_mps", F64, "m/s", "eastward depth-averaged current the glider published at this surfacing (m_water_vx; NaN when none)"),
+        Col("water_vy_mps", F64, "m/s", "northward depth-averaged current the glider published at this surfacing (m_water_vy; NaN when none)"),
+        Col("because", STR, "", "surfacing reason when known (dialog 'Because:'), else empty"),
+        Col("source_kind", STR, "", "slocum | dockserver"),
+        Col("source_file", STR, "", "input file the surfacing was read from (first fix)"),
+    ),
+)
+
+SEGMENTS = Table(
+    "segments",
+    "segments.parquet",
+    "One row per dive segment between two consecutive surfacings of one mission.",
+    _ID
+    + (
+        Col("segment_id", I32, "", "0-based index within the mission; the segment starts at surfacing_id = segment_id"),
+        Col("start_surfacing_id", I32, "", "surfacing the segment dives from"),
+        Col("end_surfacing_id", I32, "", "surfacing the segment ends at"),
+        Col("start_time_utc", UTC, "UTC", "time of L, the last good fix before the dive"),
+        Col("end_time_utc", UTC, "UTC", "time of the first good fix after surfacing"),
+        Col("start_lat_deg", F64, "deg", "L: last good fix before the dive, latitude"),
+        Col("start_lon_deg", F64, "deg", "L: last good fix before the dive, longitude"),
+        Col("wpt_lat_deg", F64, "deg", "W: goal waypoint of this dive, latitude"),
+        Col("wpt_lon_deg", F64, "deg", "W: goal waypoint of this dive, longitude"),
+        Col("end_lat_deg", F64, "deg", "first good fix after surfacing, latitude"),
+        Col("end_lon_deg", F64, "deg", "first good fix after surfacing, longitude"),
+        Col("water_vx_mps", F64, "m/s", "eastward current estimate the glider held at the dive (from its start surfacing); NaN when none"),
+        Col("water_vy_mps", F64, "m/s", "northward current estimate the glider held at the dive; NaN when none"),
+        Col("max_depth_m", F64, "m", "deepest m_depth recorded during the dive (NaN when the data has no depth)"),
+        Col("pitch_dive_deg", F64, "deg", "median measured pitch while descending (negative nose down; NaN when not logged)"),
+        Col("pitch_climb_deg", F64, "deg", "median measured pitch while climbing (NaN when not logged)"),
+        Col("heading_deg", F64, "deg", "circular mean of the measured heading during the dive, clockwise from true north (NaN when not logged)"),
+        Col("speed_mps", F64, "m/s", "mean measured horizontal through-water speed (m_speed) during the dive (NaN when not logged)"),
+        Col("duration_s", F64, "s", "end_time_utc - start_time_utc"),
+        Col("range_wpt_m", F64, "m", "geodesic distance from L to W"),
+    ),
+)
+
+REJECTS = Table(
+    "rejects",
+    "rejects.parquet",
+    "Every input file or record that was not used, with where it was and why.",
+    (
+        Col("deployment", STR, "", "deployment name"),
+        Col("mission", STR, "", "mission id when known, else empty"),
+        Col("source_file", STR, "", "input file"),
+        Col("position", STR, "", "where in the file: 'file', 'line N', 'record N', 'time <iso>'"),
+        Col("kind", STR, "", "file | surfacing | fix | segment | record"),
+        Col("reason", STR, "", "why it was not used"),
+    ),
+)
+
+SENSORS = Table(
+    "sensors",
+    "sensors.parquet",
+    "Every 'sensor:name(units)=value N secs ago' line of the Dockserver surface dialogs, long format.",
+    _ID
+    + (
+        Col("surfacing_id", I32, "", "surfacing the dialog belongs to (-1 when it could not be matched)"),
+        Col("source_file", STR, "", "log file"),
+        Col("line", I32, "", "1-based line number in the log"),
+        Col("sensor", STR, "", "sensor name, e.g. m_water_vx"),
+        Col("units", STR, "", "units as printed, e.g. m/s"),
+        Col("value", F64, "(units)", "value; NaN for the 'no value' markers"),
+        Col("age_s", F64, "s", "'N secs ago' (NaN for 1e+308)"),
+        Col("time_utc", UTC, "UTC", "Curr Time of the dialog minus age_s"),
+    ),
+)
+
+WAYPOINTS = Table(
+    "waypoints",
+    "waypoints.parquet",
+    "Planned waypoints of the mission files (goto_l*.ma <start:waypoints>), in list order.",
+    (
+        Col("deployment", STR, "", "deployment name"),
+        Col("source_file", STR, "", "mission file (.ma)"),
+        Col("index", I32, "", "0-based order in the waypoint list"),
+        Col("lat_deg", F64, "deg", "latitude (converted from DDMM)"),
+        Col("lon_deg", F64, "deg", "longitude (converted from DDMM; the file lists lon before lat)"),
+    ),
+)
+
+SETTINGS = Table(
+    "settings",
+    "settings.parquet",
+    "Sensor settings of the mission files (.mi 'sensor:' lines and behaviour arguments of .ma).",
+    (
+        Col("deployment", STR, "", "deployment name"),
+        Col("source_file", STR, "", "mission file"),
+        Col("behavior", STR, "", "behaviour name for .ma arguments (e.g. goto_list), empty for .mi sensors"),
+        Col("name", STR, "", "sensor or argument name, e.g. u_use_current_correction"),
+        Col("value", F64, "(units)", "numeric value"),
+        Col("units", STR, "", "units as written"),
+    ),
+)
+
+_REPLAY_EXTRA = (
+    Col("aim_glider_lat_deg", F64, "deg", "A_glider: the on-board aiming point, latitude"),
+    Col("aim_glider_lon_deg", F64, "deg", "A_glider: the on-board aiming point, longitude"),
+    Col("aim_ocean_lat_deg", F64, "deg", "A_ocean (A_ROMS in the paper): ocean-model aiming point, latitude"),
+    Col("aim_ocean_lon_deg", F64, "deg", "A_ocean: ocean-model aiming point, longitude"),
+    Col("range_glider_m", F64, "m", "range from L to A_glider"),
+    Col("bearing_glider_deg", F64, "deg", "bearing from L to A_glider, clockwise from true north"),
+    Col("range_ocean_m", F64, "m", "range from L to A_ocean"),
+    Col("bearing_ocean_deg", F64, "deg", "bearing from L to A_ocean"),
+    Col("bearing_wpt_deg", F64, "deg", "bearing from L to W (range_wpt_m is the segment column)"),
+    Col("pred_glider_lat_deg", F64, "deg", "predicted surfacing flying towards A_glider through the ocean model, latitude"),
+    Col("pred_glider_lon_deg", F64, "deg", "predicted surfacing flying towards A_glider, longitude"),
+    Col("pred_ocean_lat_deg", F64, "deg", "predicted surfacing flying towards A_ocean through the ocean model, latitude"),
+    Col("pred_ocean_lon_deg", F64, "deg", "predicted surfacing flying towards A_ocean, longitude"),
+    Col("pred_glider_miss_m", F64, "m", "|predicted surfacing (A_glider) - W|"),
+    Col("ocean_miss_m", F64, "m", "|F(A_ocean) - W| at the last fixed-point iteration"),
+    Col("ocean_iterations", I32, "", "fixed-point iterations used for A_ocean"),
+    Col("flight_time_ocean_s", F64, "s", "T(A_ocean) = |A_ocean - L| / U"),
+    Col("actual_error_m", F64, "m", "actual surfacing error |end fix - W|"),
+    Col("heading_offset_deg", F64, "deg", "bearing_glider_deg - measured heading_deg, wrapped to [-180, 180) (NaN when no heading)"),
+    Col("speed_used_mps", F64, "m/s", "horizontal through-water speed U used by the replay"),
+    Col("pitch_used_deg", F64, "deg", "dive/climb pitch magnitude used by the replay"),
+    Col("max_depth_used_m", F64, "m", "yo depth used by the replay"),
+    Col("current_correction", BOOL, "", "whether the on-board aim used the current (u_use_current_correction)"),
+    Col("ukf_semi_major_m", F64, "m", "UKF 3-sigma horizontal ellipse at the surfacing, semi-major axis"),
+    Col("ukf_semi_minor_m", F64, "m", "UKF 3-sigma ellipse, semi-minor axis"),
+    Col("ukf_orientation_deg", F64, "deg", "UKF ellipse major-axis direction, clockwise from true north, [0, 180)"),
+    Col("ukf_area_m2", F64, "m^2", "UKF 3-sigma ellipse area (pi a b)"),
+    Col("ukf_vertical_m", F64, "m", "UKF 3-sigma vertical position uncertainty at the surfacing"),
+    Col("ocean_source", STR, "", "name of the ocean source the aiming used"),
+    Col("ocean_synthetic", BOOL, "", "true when the ocean source is the project's synthetic generator"),
+    Col("flags", STR, "", "';'-separated flags: not_converged, outside_ocean, no_current_estimate, no_waypoint ... (empty = clean)"),
+)
+
+REPLAY = Table(
+    "replay",
+    "replay/<mission>.parquet",
+    "One row per segment with both aiming points, predictions and the UKF bound (the segment columns first).",
+    SEGMENTS.cols + _REPLAY_EXTRA,
+)
+
+TRACKS = Table(
+    "tracks",
+    "replay/<mission>.tracks.parquet",
+    "The replayed flight towards A_ocean through the ocean model, sampled along each segment's sawtooth.",
+    (
+        Col("deployment", STR, "", "deployment name"),
+        Col("mission", STR, "", "mission id"),
+        Col("segment_id", I32, "", "segment the sample belongs to"),
+        Col("time_utc", UTC, "UTC", "sample time"),
+        Col("lat_deg", F64, "deg", "latitude of the predicted position"),
+        Col("lon_deg", F64, "deg", "longitude of the predicted position"),
+        Col("depth_m", F64, "m", "depth of the sawtooth (positive down)"),
+        Col("u_east_mps", F64, "m/s", "model current east at the sample"),
+        Col("v_north_mps", F64, "m/s", "model current north at the sample"),
+    ),
+)
+
+TABLES: tuple[Table, ...] = (SURFACINGS, SEGMENTS, REJECTS, SENSORS, WAYPOINTS, SETTINGS, REPLAY, TRACKS)
+
+
+def empty_frame(table: Table):
+    """An empty DataFrame with the table's columns and dtypes."""
+    return table.schema.empty_table().to_pandas()
+
+
+def render_markdown() -> str:
+    out = [
+        "# Parquet tables",
+        "",
+        "Generated from `pipeline/schema.py` (`python -m pipeline.schema > docs/schema.md`).",
+        "Times are `timestamp[ns, UTC]`; latitudes and longitudes are WGS84 decimal degrees;",
+        "bearings are clockwise from true north. Files live under `DIR/<deployment>/`; the",
+        "per-mission partitions under `missions/<mission>/` hold the same columns.",
+        "",
+    ]
+    for t in TABLES:
+        out += [f"## {t.name} (`{t.path}`)", "", t.doc, "", "| column | type | unit | meaning |", "|---|---|---|---|"]
+        out += [f"| `{c.name}` | {c.type} | {c.unit} | {c.doc} |" for c in t.cols]
+        out.append("")
+    return "\n".join(out)
+
+
+if __name__ == "__main__":
+    print(render_markdown(), end="")

@@ -1,0 +1,19 @@
+"""Shared fixtures: where the real data lives (``../shared/data`` beside the project)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+SHARED_DATA = (ROOT / ".." / "shared" / "data").resolve()
+SLOCUM = SHARED_DATA / "slocum"
+ROMS = SHARED_DATA / "roms"
+
+
+@pytest.fixture(scope="session")
+def shared_data() -> Path:
+    if not SHARED_DATA.is_dir():
+        pytest.fail(f"real data not found at {SHARED_DATA}: clone the project beside ../shared")
+    return SHARED_DATA
