@@ -56,3 +56,12 @@ def test_every_column_has_unit_or_is_dimensionless_and_a_doc():
             assert col.doc, (table.name, col.name)
             if col.name.endswith(("_m", "_deg", "_mps", "_s", "_m2")):
                 assert col.unit, (table.name, col.name)
+
+
+def test_atomic_outputs_get_umask_permissions(tmp_path):
+    import os
+
+    path = io.write_json({}, tmp_path / "p.json")
+    umask = os.umask(0)
+    os.umask(umask)
+    assert os.stat(path).st_mode & 0o777 == 0o666 & ~umask
