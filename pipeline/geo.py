@@ -63,13 +63,29 @@ def nmea_to_decimal(ddmm) -> np.ndarray:
     Slocum's 69696969 "no value" and non-finite inputs become NaN.
     """
     x = np.asarray(ddmm, dtype=float)
-    out = np.full(x.shape, np.nan)
-    ok = np.isfinite(x) & (np.abs(x) != SLOCUM_NO_VALUE) & (np.abs(x) < 18100.0)
-    a = np.abs(x[ok])
+    flat = np.atleast_1d(x).ravel()
+    out = np.full(flat.shape, np.nan)
+    ok = np.isfinite(flat) & (np.abs(flat) != SLOCUM_NO_VALUE) & (np.abs(flat) < 18100.0)
+    a = np.abs(flat[ok])
     deg = np.floor(a / 100.0)
     minutes = a - 100.0 * deg
-    out[ok] = np.sign(x[ok]) * (deg + minutes / 60.0)
-    bad_minutes = ok.copy()
-    bad_minutes[ok] = minutes >= 60.0
-    out[bad_minutes] = np.nan
+    good = minutes < 60.0
+    idx = np.flatnonzero(ok)[good]
+    out[idx] = np.sign(flat[idx]) * (deg[good] + minutes[good] / 60.0)
+    out = out.reshape(x.shape)
+    return out if out.ndim else out[()]
+
+
+def decimal_to_nmea(deg, decimals: int = 4) -> np.ndarray:
+    """Decimal degrees to NMEA DDMM.MMMM (sign carries the hemisphere), the minutes rounded to
+    ``decimals`` places with the carry into the degrees (never 60.0 minutes). Inverse of
+    :func:`nmea_to_decimal` up to that rounding."""
+    x = np.asarray(deg, dtype=float)
+    a = np.abs(x)
+    whole = np.floor(a)
+    minutes = np.round((a - whole) * 60.0, decimals)
+    carry = minutes >= 60.0
+    whole = np.where(carry, whole + 1.0, whole)
+    minutes = np.where(carry, minutes - 60.0, minutes)
+    out = np.sign(x) * (100.0 * whole + minutes)
     return out if out.ndim else out[()]

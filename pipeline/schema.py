@@ -121,17 +121,18 @@ REJECTS = Table(
 SENSORS = Table(
     "sensors",
     "sensors.parquet",
-    "Every 'sensor:name(units)=value N secs ago' line of the Dockserver surface dialogs, long format.",
+    "Sensor values in long format: every 'sensor:name(units)=value N secs ago' line of the Dockserver "
+    "surface dialogs, and every m_water_vx/vy update of the Slocum binaries (line 0, age_s 0).",
     _ID
     + (
         Col("surfacing_id", I32, "", "surfacing the dialog belongs to (-1 when it could not be matched)"),
         Col("source_file", STR, "", "log file"),
-        Col("line", I32, "", "1-based line number in the log"),
+        Col("line", I32, "", "1-based line number in the log; 0 for values read from a Slocum binary"),
         Col("sensor", STR, "", "sensor name, e.g. m_water_vx"),
         Col("units", STR, "", "units as printed, e.g. m/s"),
         Col("value", F64, "(units)", "value; NaN for the 'no value' markers"),
-        Col("age_s", F64, "s", "'N secs ago' (NaN for 1e+308)"),
-        Col("time_utc", UTC, "UTC", "Curr Time of the dialog minus age_s"),
+        Col("age_s", F64, "s", "'N secs ago' (NaN for 1e+308; 0 for binary values)"),
+        Col("time_utc", UTC, "UTC", "Curr Time of the dialog minus age_s (binary: the record's m_present_time)"),
     ),
 )
 

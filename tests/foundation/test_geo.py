@@ -51,3 +51,8 @@ def test_nmea_to_decimal():
     np.testing.assert_allclose(out[:2], [33.5053167, -118.5714], atol=1e-6)
     assert np.isnan(out[2]) and np.isnan(out[3])
     assert np.isnan(out[4])  # 60.5 minutes is not a valid DDMM value
+
+
+def test_nmea_scalar_input():
+    assert geo.nmea_to_decimal(3330.319) == pytest.approx(33.5053167, abs=1e-6)
+    assert np.isnan(geo.nmea_to_decimal(69696969))

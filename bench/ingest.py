@@ -1,0 +1,59 @@
+"""Ingest of the largest shared deployment (modena-20160909T1758, 687 sbd + tbd files) against
+dbdreader's own read of the same files and sensors (MultiDBD), in the same run. Target: <= 1.5x."""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+DATA = (ROOT / ".." / "shared" / "data" / "slocum" / "gutils_mod" / "real").resolve()
+DEPLOYMENT = DATA / "binary" / "modena-20160909T1758"
+
+
+def baseline_read(files: list[Path], cache_dirs: list[Path]) -> float:
+    """dbdreader's own read: MultiDBD over every file, the ingest's sensors (those the files have)."""
+    import dbdreader
+
+    from pipeline.ingest.files import CacheDir
+    from pipeline.ingest.slocum import ENG_SENSORS, SCI_SENSORS
+
+    with CacheDir(cache_dirs) as cache:
+        t0 = time.perf_counter()
+        m = dbdreader.MultiDBD(filenames=[str(f) for f in files], cacheDir=str(cache.path))
+        eng = [s for s in ENG_SENSORS if s in m.parameterNames["eng"]]
+        sci = [s for s in SCI_SENSORS if s in m.parameterNames["sci"]]
+        m.get(*eng, decimalLatLon=False, discardBadLatLon=False)
+        m.get(*sci, decimalLatLon=False, discardBadLatLon=False)
+        m.close()
+        return time.perf_counter() - t0
+
+
+def ours(out: Path) -> tuple[float, object]:
+    from pipeline.ingest import ingest
+
+    t0 = time.perf_counter()
+    res = ingest([DEPLOYMENT], "modena-20160909T1758", out)
+    return time.perf_counter() - t0, res
+
+
+def main() -> None:
+    from pipeline.ingest.files import discover, find_cache_dirs
+
+    files = [f for f in discover([DEPLOYMENT]) if f.suffix.lower() in (".sbd", ".tbd")]
+    dirs = find_cache_dirs(files)
+    baseline_read(files[:4], dirs)  # warm imports and the page cache for both
+    with tempfile.TemporaryDirectory() as tmp:
+        ours(Path(tmp) / "warm")
+        base = min(baseline_read(files, dirs) for _ in range(3))
+        mine, res = min((ours(Path(tmp) / f"run{i}") for i in range(3)), key=lambda x: x[0])
+    print(f"files: {len(files)} ({DEPLOYMENT.name})")
+    print(f"dbdreader MultiDBD read of the same files and sensors: {base:.3f} s")
+    print(f"ingest (read + surfacings + segments + Parquet):       {mine:.3f} s "
+          f"({res.n_surfacings} surfacings, {res.n_segments} segments, {len(res.missions)} missions)")
+    print(f"ratio ingest / dbdreader: {mine / base:.2f}x (target <= 1.5x)")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,272 @@
+"""Surfacings and segments of one mission from Slocum records (vectorised), and segments from
+surfacings of any source. The conventions are in ``docs/ingest.md``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from pipeline.geo import SLOCUM_NO_VALUE, inverse, nmea_to_decimal
+from pipeline.ingest.files import glider_of
+from pipeline.schema import SEGMENTS, SENSORS, SURFACINGS
+
+
+@dataclass(frozen=True)
+class SurfacingRules:
+    """How GPS fixes are grouped into surfacings.
+
+    Two consecutive good fixes belong to different surfacings when the glider dived between
+    them: ``m_depth`` reached ``dive_depth_m`` and at least ``min_dive_s`` passed, or, with no
+    depth recorded between them, more than ``max_surface_gap_s`` passed.
+    """
+
+    dive_depth_m: float = 3.0
+    min_dive_s: float = 300.0
+    max_surface_gap_s: float = 1800.0
+    #: an m_water_vx published up to this long before the first fix still belongs to the surfacing
+    water_v_lead_s: float = 120.0
+
+
+def _utc(seconds: np.ndarray) -> pd.DatetimeIndex:
+    return pd.to_datetime(np.round(np.asarray(seconds, float) * 1e9).astype("int64"), utc=True)
+
+
+def _iso(seconds: float) -> str:
+    return pd.Timestamp(round(seconds * 1e9), tz="UTC").isoformat()
+
+
+def _last_at_or_before(t_src: np.ndarray, v_src: np.ndarray, t: np.ndarray, t_min: np.ndarray | None = None) -> np.ndarray:
+    """Value of the series (t_src sorted) last updated at or before each t (NaN before the first,
+    or when that update is older than t_min)."""
+    j = np.searchsorted(t_src, t, side="right") - 1
+    out = np.where(j >= 0, v_src[np.clip(j, 0, None)] if len(v_src) else np.nan, np.nan)
+    if t_min is not None and len(t_src):
+        out = np.where((j >= 0) & (t_src[np.clip(j, 0, None)] >= t_min), out, np.nan)
+    return out
+
+
+Sensors = dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]
+_EMPTY = (np.empty(0), np.empty(0), np.empty(0, dtype=np.int32))
+
+
+def _valid(s: Sensors, name: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(time_s, value, file) of a sensor's updates that are not Slocum's no-value marker."""
+    t, v, f = s.get(name, _EMPTY)
+    ok = np.isfinite(v) & (np.abs(v) != SLOCUM_NO_VALUE) & (np.abs(v) < 1e30)
+    return t[ok], v[ok], f[ok]
+
+
+def _at(s: Sensors, name: str, t: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """The sensor's value in the same record (same time and file) as each (t, f); NaN if none."""
+    ts, vs, fs = s.get(name, _EMPTY)
+    out = np.full(len(t), np.nan)
+    if len(ts) == 0:
+        return out
+    j = np.searchsorted(ts, t)
+    for step in (0, 1):  # the same time may come from two files (sbd + dbd of one segment)
+        jj = np.clip(j + step, 0, len(ts) - 1)
+        hit = np.isnan(out) & (ts[jj] == t) & (fs[jj] == f)
+        out[hit] = vs[jj][hit]
+    return out
+
+
+def good_fixes(s: Sensors) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Split the m_gps_lat updates of one mission into good fixes and rejected ones.
+
+    A good fix has m_gps_lon in the same record, neither is 69696969, the DDMM converts to a
+    position on Earth (not 0 N 0 E), m_gps_status is 0 when logged in that record (else
+    m_gps_full_status, when logged, is 0: it also cycles through 7 during good fixes), and no other file already gave a fix at the same time (sbd + dbd of one
+    segment). Returns (fixes: time_s, lat_deg, lon_deg, file; rejects: time_s, file, reason).
+    """
+    t, lat_raw, f = s.get("m_gps_lat", _EMPTY)
+    lon_raw = _at(s, "m_gps_lon", t, f)
+    lat, lon = nmea_to_decimal(lat_raw), nmea_to_decimal(lon_raw)
+    status, full = _at(s, "m_gps_status", t, f), _at(s, "m_gps_full_status", t, f)
+    reason = np.full(len(t), "", dtype=object)
+    checks = (
+        (~np.isfinite(lat_raw) | ~np.isfinite(lon_raw), "m_gps_lat without m_gps_lon in the same record"),
+        ((np.abs(lat_raw) == SLOCUM_NO_VALUE) | (np.abs(lon_raw) == SLOCUM_NO_VALUE), "no-value marker 69696969"),
+        (~np.isfinite(lat) | ~np.isfinite(lon) | (np.abs(lat) > 90) | (np.abs(lon) > 180), "not a DDMM position on Earth"),
+        ((lat == 0) & (lon == 0), "0 N 0 E (receiver default)"),
+        (np.isfinite(status) & (status != 0), "m_gps_status not 0 (no valid fix)"),
+        (~np.isfinite(status) & np.isfinite(full) & (full != 0), "m_gps_full_status not 0 (no valid fix)"),
+    )
+    for bad, why in checks:
+        reason = np.where((reason == "") & bad, why, reason)
+    good = reason == ""
+    tg = np.round(t * 1000.0)
+    dup = np.zeros(len(t), bool)
+    gi = np.flatnonzero(good)
+    dup[gi[1:]] = np.diff(tg[gi]) == 0
+    reason = np.where(dup, "same fix already read from another file of the segment", reason)
+    good &= ~dup
+    fixes = pd.DataFrame({"time_s": t[good], "lat_deg": lat[good], "lon_deg": lon[good], "file": f[good]})
+    rejects = pd.DataFrame({"time_s": t[~good], "file": f[~good], "reason": reason[~good]})
+    return fixes, rejects
+
+
+def depth_series(s: Sensors) -> tuple[np.ndarray, np.ndarray]:
+    """(time_s, depth_m) from m_depth, or from sci_water_pressure (bar x 10 ~ m) when m_depth is absent."""
+    t, d, _ = _valid(s, "m_depth")
+    if len(t) == 0:
+        t, p, _ = _valid(s, "sci_water_pressure")
+        d = 10.0 * p
+    ok = (d > -10) & (d < 12000)
+    return t[ok], d[ok]
+
+
+def label_surfacings(fix_t: np.ndarray, depth_t: np.ndarray, depth_m: np.ndarray, rules: SurfacingRules) -> np.ndarray:
+    """0-based surfacing label of every fix (fix_t sorted): a new surfacing starts after a dive."""
+    if len(fix_t) == 0:
+        return np.empty(0, dtype=np.int64)
+    idx = np.searchsorted(depth_t, fix_t)
+    count = np.diff(idx)
+    maxd = np.full(len(fix_t) - 1, -np.inf)
+    if len(depth_m):
+        red = np.maximum.reduceat(depth_m, np.clip(idx[:-1], 0, len(depth_m) - 1))
+        maxd = np.where(count > 0, red, -np.inf)
+    gap = np.diff(fix_t)
+    dived = ((maxd >= rules.dive_depth_m) & (gap >= rules.min_dive_s)) | ((count == 0) & (gap > rules.max_surface_gap_s))
+    return np.concatenate([[0], np.cumsum(dived)])
+
+
+def _held(s: Sensors, name: str, t: np.ndarray, t_min: np.ndarray | None = None) -> np.ndarray:
+    ts, vs, _ = _valid(s, name)
+    return _last_at_or_before(ts, vs, t, t_min)
+
+
+def binary_surfacings(s: Sensors, files: list[str], deployment: str, mission: str,
+                      rules: SurfacingRules = SurfacingRules()) -> tuple[pd.DataFrame, pd.DataFrame, list[dict]]:
+    """Surfacings of one mission from its Slocum sensor series.
+
+    Returns (surfacings [SURFACINGS columns], sensors [m_water_vx/vy updates, SENSORS columns],
+    rejected fixes as reject dicts).
+    """
+    fixes, bad = good_fixes(s)
+    rejects = [{"mission": mission, "source_file": files[f], "position": f"time {_iso(t)}", "kind": "fix", "reason": why}
+               for t, f, why in zip(bad["time_s"], bad["file"], bad["reason"])]
+    dt, dm = depth_series(s)
+    ft = fixes["time_s"].to_numpy()
+    lab = label_surfacings(ft, dt, dm, rules)
+    n = int(lab[-1]) + 1 if len(lab) else 0
+    first = np.searchsorted(lab, np.arange(n), side="left")
+    last = np.searchsorted(lab, np.arange(n), side="right") - 1
+    t_first, t_last = ft[first], ft[last]
+    t_next = np.append(t_first[1:], np.inf)
+    deep_t = dt[dm >= rules.dive_depth_m]
+    j = np.searchsorted(deep_t, t_last, side="right")
+    cand = deep_t[np.clip(j, 0, len(deep_t) - 1)] if len(deep_t) else np.full(n, np.inf)
+    dive_start = np.where((j < len(deep_t)) & (cand < t_next), cand, t_last)
+    prev_last = np.concatenate([[-np.inf], t_last[:-1]])
+    lead = t_first - rules.water_v_lead_s
+    lat_f, lon_f = fixes["lat_deg"].to_numpy(), fixes["lon_deg"].to_numpy()
+    surf = pd.DataFrame({
+        "deployment": deployment, "glider": glider_of(mission), "mission": mission,
+        "surfacing_id": np.arange(n, dtype=np.int32),
+        "time_utc": _utc(t_first), "gps_lat_deg": lat_f[first], "gps_lon_deg": lon_f[first],
+        "last_fix_time_utc": _utc(t_last), "last_fix_lat_deg": lat_f[last], "last_fix_lon_deg": lon_f[last],
+        "n_fixes": (last - first + 1).astype(np.int32),
+        "dr_lat_deg": nmea_to_decimal(_held(s, "m_lat", t_first, prev_last)),
+        "dr_lon_deg": nmea_to_decimal(_held(s, "m_lon", t_first, prev_last)),
+        "wpt_lat_deg": nmea_to_decimal(_held(s, "c_wpt_lat", dive_start)),
+        "wpt_lon_deg": nmea_to_decimal(_held(s, "c_wpt_lon", dive_start)),
+        "wpt_range_m": np.nan, "wpt_bearing_deg": np.nan,
+        "water_vx_mps": _held(s, "m_water_vx", dive_start, lead),
+        "water_vy_mps": _held(s, "m_water_vy", dive_start, lead),
+        "because": "", "source_kind": "slocum",
+        "source_file": [files[k] for k in fixes["file"].to_numpy()[first]],
+    })
+    return surf, _water_v_sensors(s, files, deployment, mission, lead, dive_start), rejects
+
+
+def _water_v_sensors(s: Sensors, files, deployment, mission, window_start, window_end) -> pd.DataFrame:
+    """Every m_water_vx / m_water_vy update as SENSORS rows; surfacing_id is the surfacing whose
+    window (first fix - lead .. dive start) holds it, else -1; line is 0 (binary file)."""
+    frames = []
+    for name in ("m_water_vx", "m_water_vy"):
+        t, v, f = _valid(s, name)
+        k = np.searchsorted(window_start, t, side="right") - 1
+        inside = (k >= 0) & (t <= window_end[np.clip(k, 0, None)]) if len(window_end) else np.zeros(len(t), bool)
+        frames.append(pd.DataFrame({
+            "deployment": deployment, "glider": glider_of(mission), "mission": mission,
+            "surfacing_id": np.where(inside, k, -1).astype(np.int32),
+            "source_file": [files[i] for i in f], "line": np.zeros(len(t), np.int32),
+            "sensor": name, "units": "m/s", "value": v, "age_s": 0.0, "time_utc": _utc(t),
+        }))
+    return pd.concat(frames, ignore_index=True)[SENSORS.names]
+
+
+def segments(surf: pd.DataFrame, sensors: Sensors | None = None) -> pd.DataFrame:
+    """Segments of one mission from its time-ordered surfacings (segment i: surfacing i -> i+1);
+    measured max depth / pitch / heading / speed from the Slocum sensor series when given.
+
+    The current estimate held at the dive is the surfacing's published value, else the last one
+    published earlier in the mission (the glider keeps its estimate until it computes a new one).
+    """
+    s = surf.reset_index(drop=True)
+    n = max(len(s) - 1, 0)
+    a, b = s.iloc[:n], s.iloc[1:n + 1]
+    vx = s["water_vx_mps"].ffill().to_numpy()[:n]
+    vy = s["water_vy_mps"].ffill().to_numpy()[:n]
+    t0 = pd.DatetimeIndex(a["last_fix_time_utc"]).asi8 / 1e9
+    t1 = pd.DatetimeIndex(b["time_utc"]).asi8 / 1e9
+    rng, _ = inverse(a["last_fix_lat_deg"], a["last_fix_lon_deg"], a["wpt_lat_deg"], a["wpt_lon_deg"])
+    seg = pd.DataFrame({
+        "deployment": a["deployment"].to_numpy(), "glider": a["glider"].to_numpy(), "mission": a["mission"].to_numpy(),
+        "segment_id": np.arange(n, dtype=np.int32),
+        "start_surfacing_id": a["surfacing_id"].to_numpy(np.int32), "end_surfacing_id": b["surfacing_id"].to_numpy(np.int32),
+        "start_time_utc": a["last_fix_time_utc"].to_numpy(), "end_time_utc": b["time_utc"].to_numpy(),
+        "start_lat_deg": a["last_fix_lat_deg"].to_numpy(), "start_lon_deg": a["last_fix_lon_deg"].to_numpy(),
+        "wpt_lat_deg": a["wpt_lat_deg"].to_numpy(), "wpt_lon_deg": a["wpt_lon_deg"].to_numpy(),
+        "end_lat_deg": b["gps_lat_deg"].to_numpy(), "end_lon_deg": b["gps_lon_deg"].to_numpy(),
+        "water_vx_mps": vx, "water_vy_mps": vy,
+        "duration_s": t1 - t0,
+        "range_wpt_m": np.asarray(rng, float).reshape(-1)[:n],
+    })
+    stats = _measured(sensors, t0, t1)
+    for k, v in stats.items():
+        seg[k] = v
+    return seg[SEGMENTS.names]
+
+
+def _per_segment(t: np.ndarray, s0: np.ndarray, s1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Segment index of each time (s0 sorted) and whether it lies inside that segment."""
+    k = np.searchsorted(s0, t, side="right") - 1
+    return k, (k >= 0) & (t < s1[np.clip(k, 0, None)])
+
+
+def _measured(s: Sensors | None, s0: np.ndarray, s1: np.ndarray) -> dict[str, np.ndarray]:
+    """Per-segment measured summaries over updates with s0 < time < s1 (s since 1970, vectorised)."""
+    n = len(s0)
+    out = {k: np.full(n, np.nan) for k in ("max_depth_m", "pitch_dive_deg", "pitch_climb_deg", "heading_deg", "speed_mps")}
+    if s is None or n == 0:
+        return out
+
+    def grouped(t, v):
+        k, inside = _per_segment(t, s0, s1)
+        return pd.Series(v[inside]).groupby(k[inside])
+
+    g = grouped(*depth_series(s)).max()
+    out["max_depth_m"][g.index.to_numpy()] = g.to_numpy()
+    t, p, _ = _valid(s, "m_pitch")
+    p = np.rad2deg(p)
+    for key, sel in (("pitch_dive_deg", p < -5.0), ("pitch_climb_deg", p > 5.0)):
+        g = grouped(t[sel], p[sel]).median()
+        out[key][g.index.to_numpy()] = g.to_numpy()
+    t, h, _ = _valid(s, "m_heading")
+    gs, gc = grouped(t, np.sin(h)).mean(), grouped(t, np.cos(h)).mean()
+    out["heading_deg"][gs.index.to_numpy()] = np.mod(np.rad2deg(np.arctan2(gs.to_numpy(), gc.to_numpy())), 360.0)
+    t, v, _ = _valid(s, "m_speed")
+    g = grouped(t, v).mean()
+    out["speed_mps"][g.index.to_numpy()] = g.to_numpy()
+    return out
+
+
+def order_surfacings(surf: pd.DataFrame) -> pd.DataFrame:
+    """Time-order surfacings and renumber surfacing_id 0.. (SURFACINGS columns)."""
+    s = surf.sort_values("time_utc", kind="stable").reset_index(drop=True)
+    s["surfacing_id"] = np.arange(len(s), dtype=np.int32)
+    return s[SURFACINGS.names]

@@ -1,0 +1,221 @@
+"""Dockserver surface-dialog logs (``*.log``): CRLF or LF, modem noise between dialogs.
+
+A dialog starts at ``Vehicle Name:``; the ``Because:`` and ``MissionName: ... MissionNum:``
+lines printed just before it belong to it, and so does the ``Waypoint:`` line printed after
+it. Its fix is ``GPS Location:`` (``TooFar`` / ``Invalid`` are not fixes) at ``Curr Time``
+minus the fix age. Dialogs repeating the same fix (one call often prints the dialog twice)
+are one surfacing; the repeats are listed in the rejects. Positions are DDMM with the sign
+carrying the hemisphere and the letters N / E (Slocum's convention); S / W letters are
+accepted with a positive DDMM, anything else is a reject.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from pipeline.geo import SLOCUM_NO_VALUE, nmea_to_decimal
+from pipeline.ingest.files import UNASSIGNED, mission_from_full_filename
+from pipeline.schema import SENSORS, SURFACINGS
+
+_NUM = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
+_KEY = re.compile(r"^\s*(Vehicle Name:|Curr Time:|DR\s+Location:|GPS\s+\w+\s*:|sensor:|Waypoint:|Because:|MissionName:)")
+_VEHICLE = re.compile(r"^\s*Vehicle Name:\s*([A-Za-z0-9_\-]+)\s*$")
+_TIME = re.compile(r"^\s*Curr Time:\s*([A-Z][a-z]{2} [A-Z][a-z]{2}\s+\d{1,2} \d\d:\d\d:\d\d \d{4})(?:\s+MT:\s*\d+)?\s*$")
+_POS = rf"({_NUM})\s+([A-Za-z])\s+({_NUM})\s+([A-Za-z])\s+measured\s+({_NUM})\s+secs ago\s*$"
+_DR = re.compile(rf"^\s*DR\s+Location:\s*{_POS}")
+_GPS = re.compile(rf"^\s*GPS\s+(Location|TooFar|Invalid)\s*:\s*{_POS}")
+_SENSOR = re.compile(rf"^\s*sensor:\s*([A-Za-z_]\w*)\(([^()]*)\)=({_NUM})\s+({_NUM})\s+secs ago\s*$")
+_WPT = re.compile(rf"^\s*Waypoint:\s*\(\s*({_NUM})\s*,\s*({_NUM})\s*\)\s*Range:\s*({_NUM})\s*m,\s*"
+                  rf"Bearing:\s*({_NUM})\s*deg,\s*Age:\s*(\S+)\s*$")
+_BECAUSE = re.compile(r"^\s*Because:\s*(.*?)\s*(?:\[.*\])?\s*$")
+_MISSION = re.compile(r"^\s*MissionName:\s*(\S+)\s+MissionNum:\s*(\S+)")
+#: ages at or above this are "no value" (1e+308 secs ago)
+_NO_AGE = 1e300
+#: dialogs whose fixes differ by at most this are the same fix
+SAME_FIX_S = 2.0
+
+
+@dataclass
+class Dialog:
+    line: int
+    glider: str
+    because: str = ""
+    mission: str = ""
+    time_s: float = np.nan
+    fix: tuple[float, float, float] | None = None  # time_s, lat_deg, lon_deg
+    dr: tuple[float, float] | None = None
+    wpt: tuple[float, float, float, float] | None = None  # lat, lon, range_m, bearing_deg
+    sensors: list[tuple[int, str, str, float, float]] = field(default_factory=list)
+
+
+@dataclass
+class LogParse:
+    """Surfacings (SURFACINGS columns), sensors (SENSORS columns; surfacing_id indexes the
+    surfacings rows, -1 when unmatched) and reject dicts of one log."""
+
+    surfacings: pd.DataFrame
+    sensors: pd.DataFrame
+    rejects: list[dict]
+
+
+def _lines(path: Path) -> list[str]:
+    return re.split(r"\r\n|\n|\r", path.read_bytes().decode("utf-8", errors="replace"))
+
+
+def log_missions(path: Path) -> list[str]:
+    """Missions named by the ``MissionNum:`` lines of a log (cheap scan)."""
+    found = {mission_from_full_filename(m.group(2)) for line in _lines(path) if (m := _MISSION.match(line))}
+    return sorted(m for m in found if m)
+
+
+def _dec(ddmm: float) -> float:
+    """Scalar DDMM -> decimal degrees (NaN when not a position)."""
+    return float(nmea_to_decimal(float(ddmm)))
+
+
+def _position(m: re.Match, o: int = 0) -> tuple[float, float, float] | str:
+    """(lat_deg, lon_deg, age_s) from a DR/GPS match (groups from 1 + o), or why it is not a position."""
+    lat, ns, lon, ew, age = float(m[1 + o]), m[2 + o].upper(), float(m[3 + o]), m[4 + o].upper(), float(m[5 + o])
+    if abs(lat) == SLOCUM_NO_VALUE or abs(lon) == SLOCUM_NO_VALUE:
+        return "no-value marker 69696969"
+    if ns not in "NS" or ew not in "EW":
+        return f"hemisphere letters {ns}/{ew} are not N/S and E/W"
+    if (ns == "S" and lat < 0) or (ew == "W" and lon < 0):
+        return f"negative DDMM with hemisphere letter {ns}/{ew} is contradictory"
+    lat = -lat if ns == "S" else lat
+    lon = -lon if ew == "W" else lon
+    la, lo = _dec(lat), _dec(lon)
+    if not (np.isfinite(la) and np.isfinite(lo)) or abs(la) > 90 or abs(lo) > 180:
+        return "not a DDMM position on Earth"
+    if not np.isfinite(age) or age >= _NO_AGE or age < 0:
+        return "fix age is 'no value' (1e+308 secs ago) or negative"
+    return la, lo, age
+
+
+def parse_dialogs(path: Path) -> tuple[list[Dialog], list[dict]]:
+    """Every dialog of the log, and reject dicts for lines that start like a dialog line but do
+    not parse, GPS lines that are not fixes, and lines outside any dialog."""
+    rejects: list[dict] = []
+    dialogs: list[Dialog] = []
+    pending_because, pending_mission = "", ""
+    cur: Dialog | None = None
+
+    def rej(n: int, why: str, kind: str = "record") -> None:
+        rejects.append({"source_file": str(path), "position": f"line {n}", "kind": kind, "reason": why,
+                        "mission": (cur.mission if cur else "") or pending_mission})
+
+    for n, line in enumerate(_lines(path), start=1):
+        key = _KEY.match(line)
+        if not key:
+            continue  # modem noise, menus, housekeeping: not records
+        word = key.group(1).split()[0].rstrip(":")
+        if (m := _VEHICLE.match(line)):
+            cur = Dialog(line=n, glider=m[1], because=pending_because, mission=pending_mission)
+            dialogs.append(cur)
+            pending_because, pending_mission = "", ""
+        elif (m := _BECAUSE.match(line)) and word == "Because":
+            pending_because = m[1]
+        elif (m := _MISSION.match(line)):
+            pending_mission = mission_from_full_filename(m[2]) or ""
+            if not pending_mission:
+                rej(n, f"MissionNum {m[2]!r} is not <glider>-<year>-<yday>-<mission>-<segment>")
+        elif cur is None:
+            rej(n, f"{word} line outside a dialog (no Vehicle Name before it)")
+        elif (m := _TIME.match(line)):
+            try:
+                cur.time_s = datetime.strptime(" ".join(m[1].split()), "%a %b %d %H:%M:%S %Y").replace(
+                    tzinfo=timezone.utc).timestamp()
+            except ValueError as exc:
+                rej(n, f"Curr Time does not parse ({exc})")
+        elif (m := _GPS.match(line)):
+            pos = _position(m, 1)
+            if m[1] != "Location":
+                rej(n, f"GPS {m[1]} line is not a fix", "fix")
+            elif isinstance(pos, str):
+                rej(n, f"GPS Location: {pos}", "fix")
+            elif not np.isfinite(cur.time_s):
+                rej(n, "GPS Location before any Curr Time in the dialog", "fix")
+            else:
+                cur.fix = (cur.time_s - pos[2], pos[0], pos[1])
+        elif (m := _DR.match(line)):
+            pos = _position(m)
+            if isinstance(pos, str):
+                rej(n, f"DR Location: {pos}")
+            else:
+                cur.dr = (pos[0], pos[1])
+        elif (m := _SENSOR.match(line)):
+            value, age = float(m[3]), float(m[4])
+            cur.sensors.append((n, m[1], m[2], np.nan if abs(value) == SLOCUM_NO_VALUE else value,
+                                np.nan if age >= _NO_AGE else age))
+        elif (m := _WPT.match(line)):
+            la, lo = _dec(m[1]), _dec(m[2])
+            if np.isfinite(la) and np.isfinite(lo) and abs(la) <= 90 and abs(lo) <= 180:
+                cur.wpt = (la, lo, float(m[3]), float(m[4]))
+            else:
+                rej(n, "Waypoint is not a DDMM position on Earth")
+        else:
+            rej(n, f"malformed {word} line")
+    return dialogs, rejects
+
+
+def parse_log(path: Path, deployment: str) -> LogParse:
+    """Surfacings, sensors and rejects of one Dockserver log (see the module docstring)."""
+    dialogs, rejects = parse_dialogs(path)
+    fixed = [d for d in dialogs if d.fix is not None]
+    for d in dialogs:
+        if d.fix is None:
+            rejects.append({"source_file": str(path), "position": f"line {d.line}", "kind": "surfacing",
+                            "reason": "dialog without a valid GPS Location fix", "mission": d.mission})
+    fixed.sort(key=lambda d: (d.glider, d.fix[0]))
+    groups: list[list[Dialog]] = []
+    for d in fixed:
+        g = groups[-1] if groups else None
+        if g and g[0].glider == d.glider and abs(d.fix[0] - g[0].fix[0]) <= SAME_FIX_S:
+            g.append(d)
+        else:
+            groups.append([d])
+    rows = []
+    sensor_rows = [(-1, d.mission, d.glider, n, name, units, value, age, d.time_s)  # dialogs without a fix
+                   for d in dialogs if d.fix is None for n, name, units, value, age in d.sensors]
+    for k, g in enumerate(groups):
+        first = min(g, key=lambda d: d.line)
+        mission = next((d.mission for d in g if d.mission), "")
+        because = next((d.because for d in g if d.because), "")
+        wpt = next((d.wpt for d in g if d.wpt), None)
+        dr = next((d.dr for d in g if d.dr), None)
+        sens = {name: value for d in sorted(g, key=lambda d: d.line) for _, name, _, value, _ in d.sensors}
+        if wpt is None and np.isfinite(sens.get("c_wpt_lat", np.nan)) and np.isfinite(sens.get("c_wpt_lon", np.nan)):
+            wpt = (_dec(sens["c_wpt_lat"]), _dec(sens["c_wpt_lon"]), np.nan, np.nan)
+        for d in g:
+            if d is not first:
+                rejects.append({"source_file": str(path), "position": f"line {d.line}", "kind": "surfacing",
+                                "reason": f"repeat of the dialog at line {first.line} (same fix)", "mission": mission})
+            sensor_rows += [(k, mission, d.glider, n, name, units, value, age, d.time_s)
+                            for n, name, units, value, age in d.sensors]
+        t = pd.Timestamp(round(first.fix[0] * 1e9), tz="UTC")
+        rows.append({
+            "deployment": deployment, "glider": first.glider, "mission": mission or UNASSIGNED,
+            "surfacing_id": k, "time_utc": t, "gps_lat_deg": first.fix[1], "gps_lon_deg": first.fix[2],
+            "last_fix_time_utc": t, "last_fix_lat_deg": first.fix[1], "last_fix_lon_deg": first.fix[2], "n_fixes": 1,
+            "dr_lat_deg": dr[0] if dr else np.nan, "dr_lon_deg": dr[1] if dr else np.nan,
+            "wpt_lat_deg": wpt[0] if wpt else np.nan, "wpt_lon_deg": wpt[1] if wpt else np.nan,
+            "wpt_range_m": wpt[2] if wpt else np.nan, "wpt_bearing_deg": wpt[3] if wpt else np.nan,
+            "water_vx_mps": sens.get("m_water_vx", np.nan), "water_vy_mps": sens.get("m_water_vy", np.nan),
+            "because": because, "source_kind": "dockserver", "source_file": str(path),
+        })
+    surf = pd.DataFrame(rows, columns=SURFACINGS.names)
+    sensors = pd.DataFrame(sensor_rows, columns=["surfacing_id", "mission", "glider", "line", "sensor", "units",
+                                                 "value", "age_s", "curr_s"])
+    sensors["mission"] = sensors["mission"].replace("", UNASSIGNED)
+    sensors["deployment"] = deployment
+    sensors["source_file"] = str(path)
+    sensors["time_utc"] = pd.to_datetime(np.round((sensors["curr_s"] - sensors["age_s"].fillna(0.0)) * 1e9)
+                                         .astype("int64"), utc=True)
+    sensors.loc[sensors["age_s"].isna(), "time_utc"] = pd.NaT
+    return LogParse(surf, sensors[SENSORS.names], rejects)

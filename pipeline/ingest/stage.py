@@ -1,0 +1,312 @@
+"""The ingest stage: archives in, per-mission Parquet partitions and deployment tables out."""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Collection, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from pipeline.errors import MissingCacheError
+from pipeline.ingest.build import SurfacingRules, binary_surfacings, order_surfacings, segments
+from pipeline.ingest.dockserver import SAME_FIX_S, parse_log
+from pipeline.ingest.files import UNASSIGNED, CacheDir, classify, discover, file_mission, find_cache_dirs
+from pipeline.ingest.missions import parse_mission_file
+from pipeline.ingest.slocum import read_binaries
+from pipeline.io import read_table, write_table
+from pipeline.schema import REJECTS, SEGMENTS, SENSORS, SETTINGS, SURFACINGS, WAYPOINTS, Table, empty_frame
+
+log = logging.getLogger(__name__)
+
+#: a dialog surfacing within this of a binary surfacing's fixes is the same surfacing
+MERGE_S = 600.0
+_PARTS = (SURFACINGS, SEGMENTS, REJECTS, SENSORS)
+
+
+@dataclass
+class IngestResult:
+    """What :func:`ingest` did. ``missing_caches``: cache file (``<id>.cac``) -> the files
+    needing it (those files are rejects; everything else was ingested)."""
+
+    deployment_dir: Path
+    missions: list[str] = field(default_factory=list)
+    n_files: int = 0
+    n_rejected_files: int = 0
+    n_surfacings: int = 0
+    n_segments: int = 0
+    n_rejects: int = 0
+    missing_caches: dict[str, list[str]] = field(default_factory=dict)
+    cache_dirs: list[str] = field(default_factory=list)
+
+    def missing_cache_error(self) -> MissingCacheError | None:
+        """The error naming every missing cache and the files needing it, or None."""
+        return MissingCacheError(self.missing_caches, self.cache_dirs) if self.missing_caches else None
+
+
+def _frame(table: Table, rows: list[dict] | pd.DataFrame, **const) -> pd.DataFrame:
+    df = pd.DataFrame(rows) if isinstance(rows, list) else rows.copy()
+    for k, v in const.items():
+        df[k] = v
+    if df.empty:
+        return empty_frame(table)
+    return df[table.names]
+
+
+def _secs(times: pd.Series) -> np.ndarray:
+    """UTC timestamps -> s since 1970."""
+    return pd.DatetimeIndex(pd.to_datetime(times, utc=True)).asi8 / 1e9
+
+
+def _merge_stays(dialogs: pd.DataFrame, min_dive_s: float) -> tuple[pd.DataFrame, list[dict], pd.DataFrame]:
+    """Dialog surfacings of one mission (from any number of logs) closer than ``min_dive_s`` are
+    one surface stay (a glider that calls twice): first fix, last fix (L), the first reason, the
+    last waypoint and current printed. Returns (stays, rejects for the folded rows, key map
+    (_src, _key) -> (_src_to, _key_to))."""
+    d = dialogs.sort_values(["glider", "time_utc"], kind="stable").reset_index(drop=True)
+    t0, t1 = _secs(d["time_utc"]), _secs(d["last_fix_time_utc"])
+    same_glider = d["glider"].eq(d["glider"].shift()).to_numpy()
+    prev_last = np.concatenate([[-np.inf], t1[:-1]])
+    label = np.cumsum(~same_glider | (t0 - prev_last >= min_dive_s))
+    repeat = same_glider & (np.abs(t0 - np.concatenate([[np.inf], t0[:-1]])) <= SAME_FIX_S) \
+        & (label == np.concatenate([[-1], label[:-1]]))
+    g = d.groupby(label, sort=False)
+    first, last = g.head(1).index.to_numpy(), g.tail(1).index.to_numpy()
+    out = d.loc[first].reset_index(drop=True)
+    for col in ("last_fix_time_utc", "last_fix_lat_deg", "last_fix_lon_deg"):
+        out[col] = d.loc[last, col].to_numpy()
+    out["n_fixes"] = (g["n_fixes"].sum() - pd.Series(repeat).groupby(label, sort=False).sum()).to_numpy(np.int32)
+    out["because"] = d["because"].replace("", np.nan).groupby(label, sort=False).first().fillna("").to_numpy()
+    with_wpt = d[d["wpt_lat_deg"].notna()].groupby(label[d["wpt_lat_deg"].notna().to_numpy()], sort=False).tail(1)
+    at = pd.Series(np.searchsorted(np.unique(label), label[with_wpt.index]), dtype=np.int64)
+    for col in ("wpt_lat_deg", "wpt_lon_deg", "wpt_range_m", "wpt_bearing_deg"):
+        out.loc[at.to_numpy(), col] = with_wpt[col].to_numpy()
+    for col in ("water_vx_mps", "water_vy_mps"):
+        out[col] = g[col].last().to_numpy()
+    folded = np.setdiff1d(np.arange(len(d)), first)
+    rep = d.loc[first].set_index(label[first])
+    rejects = [{"mission": d.at[i, "mission"], "source_file": d.at[i, "source_file"],
+                "position": f"time {d.at[i, 'time_utc'].isoformat()}", "kind": "surfacing",
+                "reason": ("repeat of the fix" if repeat[i] else "another fix of the surface stay")
+                + f" at {rep.at[label[i], 'time_utc'].isoformat()} (merged into it)"} for i in folded]
+    keymap = pd.DataFrame({"_src": d.loc[folded, "_src"].to_numpy(), "_key": d.loc[folded, "_key"].to_numpy(),
+                           "_src_to": rep.loc[label[folded], "_src"].to_numpy(),
+                           "_key_to": rep.loc[label[folded], "_key"].to_numpy()})
+    return out, rejects, keymap
+
+
+def _merge_dialogs(binary: pd.DataFrame, dialog: pd.DataFrame) -> tuple[pd.DataFrame, list[dict], dict[int, int]]:
+    """Dialog surfacings that coincide with binary ones enrich them (because, waypoint range and
+    bearing, missing values); the others are kept as their own rows. Returns (surfacings, rejects
+    for merged dialogs, dialog row -> binary row it merged into)."""
+    if binary.empty or dialog.empty:
+        return pd.concat([x for x in (binary, dialog) if not x.empty] or [binary], ignore_index=True), [], {}
+    b = binary.reset_index(drop=True).copy()
+    t0 = _secs(b["time_utc"]) - MERGE_S
+    t1 = _secs(b["last_fix_time_utc"]) + MERGE_S
+    td = _secs(dialog["time_utc"])
+    k = np.searchsorted(t0, td, side="right") - 1
+    hit = (k >= 0) & (td <= t1[np.clip(k, 0, None)])
+    hit &= dialog["glider"].to_numpy() == b["glider"].to_numpy()[np.clip(k, 0, None)]
+    merged: dict[int, int] = {}
+    rejects = []
+    for i in np.flatnonzero(hit):
+        j, d = int(k[i]), dialog.iloc[i]
+        for col in ("because", "dr_lat_deg", "dr_lon_deg", "wpt_range_m", "wpt_bearing_deg", "wpt_lat_deg",
+                    "wpt_lon_deg", "water_vx_mps", "water_vy_mps"):
+            cur = b.at[j, col]
+            if (isinstance(cur, str) and not cur) or (not isinstance(cur, str) and not np.isfinite(cur)):
+                b.at[j, col] = d[col]
+        merged[i] = j
+        rejects.append({"mission": d["mission"], "source_file": d["source_file"], "position": f"time {d['time_utc'].isoformat()}",
+                        "kind": "surfacing", "reason": f"same surfacing as the binary one at {b.at[j, 'time_utc'].isoformat()} (merged into it)"})
+    rest = dialog.iloc[np.flatnonzero(~hit)]
+    return pd.concat([b, rest], ignore_index=True), rejects, merged
+
+
+class _Collected:
+    """Per-mission pieces gathered from every input, before they become tables."""
+
+    def __init__(self) -> None:
+        self.surf: dict[str, list[pd.DataFrame]] = {}
+        self.sens: dict[str, list[pd.DataFrame]] = {}
+        self.rejects: dict[str, list[dict]] = {}
+
+    def add(self, mission: str, surf=None, sens=None, rejects=(), src: int = 0) -> None:
+        if surf is not None:
+            self.surf.setdefault(mission, []).append(surf.assign(_src=src, _key=surf["surfacing_id"]))
+        if sens is not None:
+            self.sens.setdefault(mission, []).append(sens.assign(_src=src, _key=sens["surfacing_id"]))
+        self.rejects.setdefault(mission, []).extend(rejects)
+
+
+def _collect_logs(logs: list[Path], deployment: str, got: _Collected) -> None:
+    for i, p in enumerate(logs, start=1):
+        lp = parse_log(p, deployment)
+        named = set(lp.surfacings["mission"]) - {UNASSIGNED}
+        for r in lp.rejects:  # lines before the first MissionNum belong to the log's mission
+            m = r["mission"] or (next(iter(named)) if len(named) == 1 else UNASSIGNED)
+            got.add(m, rejects=[dict(r, mission=m)])
+        for mission, sf in lp.surfacings.groupby("mission"):
+            got.add(mission, surf=sf, src=i)
+        for mission, se in lp.sensors.groupby("mission"):
+            got.add(mission, sens=se, src=i)
+
+
+def _mission_tables(mission: str, got: _Collected, series, deployment: str, rules: SurfacingRules) -> dict[str, pd.DataFrame]:
+    """The four partition tables of one mission: binary and dialog surfacings merged, time-ordered
+    and renumbered; sensors pointed at the renumbered surfacings; segments."""
+    parts = got.surf.get(mission, [])
+    binary = next((p for p in parts if (p["_src"] == 0).all()), pd.DataFrame())
+    dialogs = pd.concat([p for p in parts if not (p["_src"] == 0).all()] or [pd.DataFrame()], ignore_index=True)
+    sensors = pd.concat(got.sens.get(mission, []) or [empty_frame(SENSORS).assign(_src=0, _key=0)], ignore_index=True)
+    sensors = sensors.astype({"_src": np.int64, "_key": np.int64})
+    if not dialogs.empty:
+        dialogs, srej, keymap = _merge_stays(dialogs, rules.min_dive_s)
+        got.rejects.setdefault(mission, []).extend(srej)
+        if len(keymap):
+            sensors = sensors.merge(keymap.astype(np.int64), on=["_src", "_key"], how="left")
+            moved = sensors["_src_to"].notna()
+            sensors.loc[moved, "_src"] = sensors.loc[moved, "_src_to"].astype(np.int64)
+            sensors.loc[moved, "_key"] = sensors.loc[moved, "_key_to"].astype(np.int64)
+            sensors = sensors.drop(columns=["_src_to", "_key_to"])
+        dialogs = dialogs.sort_values("time_utc", kind="stable").reset_index(drop=True)
+    both, mrej, merged = _merge_dialogs(binary, dialogs)
+    got.rejects.setdefault(mission, []).extend(mrej)
+    s = order_surfacings(both) if not both.empty else empty_frame(SURFACINGS)
+    if not both.empty:
+        new_id = np.empty(len(both), dtype=np.int64)
+        new_id[both.sort_values("time_utc", kind="stable").index.to_numpy()] = np.arange(len(both))
+        keys = pd.DataFrame({"_src": both["_src"], "_key": both["_key"], "_new": new_id})
+        if merged:
+            d = dialogs.loc[list(merged)]
+            keys = pd.concat([keys, pd.DataFrame({"_src": d["_src"].to_numpy(), "_key": d["_key"].to_numpy(),
+                                                  "_new": new_id[list(merged.values())]})])
+        keys = keys.astype({"_src": np.int64, "_key": np.int64}).drop_duplicates(["_src", "_key"])
+        sensors = sensors.merge(keys, on=["_src", "_key"], how="left")
+        sensors["surfacing_id"] = np.where(sensors["_key"] >= 0, sensors["_new"].fillna(-1), -1)
+    return {SURFACINGS.name: s,
+            SEGMENTS.name: segments(s, series) if len(s) > 1 else empty_frame(SEGMENTS),
+            REJECTS.name: _frame(REJECTS, got.rejects.get(mission, []), deployment=deployment),
+            SENSORS.name: _frame(SENSORS, sensors.astype({"surfacing_id": np.int32}))}
+
+
+def ingest(sources: Sequence[Path | str], deployment: str, out_dir: Path, cache_dirs: Sequence[Path | str] = (),
+           missions: Collection[str] | None = None, rules: SurfacingRules = SurfacingRules()) -> IngestResult:
+    """Ingest Slocum binaries, Dockserver logs and mission files into ``out_dir/deployment``.
+
+    Parameters
+    ----------
+    sources : files and folders, any mix (see :func:`pipeline.ingest.files.discover`)
+    deployment : deployment name (output folder)
+    out_dir : output root
+    cache_dirs : folders with .cac/.ccc caches; empty: search beside the data
+    missions : only these missions (their partitions are rewritten, the others kept)
+    rules : how fixes are grouped into surfacings
+
+    Writes ``missions/<mission>/{surfacings,segments,rejects,sensors}.parquet``,
+    ``waypoints.parquet`` / ``settings.parquet`` from the mission files (kept as they are when
+    ``missions`` is given and no mission file is among the sources), then :func:`aggregate`.
+    Files needing a missing cache are rejects and are listed in ``IngestResult.missing_caches``
+    (``missing_cache_error()``; the CLI exits with status 2 then).
+    """
+    dep_dir = Path(out_dir) / deployment
+    files = discover(sources)
+    kinds = {p: classify(p) for p in files}
+    slocum = [p for p in files if kinds[p] == "slocum"]
+    if missions is not None:
+        slocum = [p for p in slocum if (file_mission(p) or UNASSIGNED) in missions]
+    dirs = find_cache_dirs(slocum, cache_dirs)
+    res = IngestResult(dep_dir, cache_dirs=[str(d) for d in dirs])
+    with CacheDir(dirs) as cache:
+        read = read_binaries(slocum, cache)
+    res.missing_caches = read.missing
+    got = _Collected()
+    for r in read.rejects:
+        if r["reason"].startswith("sensor-list cache"):
+            r["reason"] += f" in {', '.join(res.cache_dirs) or '(no cache dir)'}; pass --cache-dir"
+        got.add(r["mission"], rejects=[r])
+    for mission, series in sorted(read.series.items()):
+        sf, se, rj = binary_surfacings(series, read.files, deployment, mission, rules)
+        got.add(mission, surf=sf, sens=se, rejects=rj)
+    logs = [p for p in files if kinds[p] == "dockserver"]
+    _collect_logs(logs, deployment, got)
+    wpts, sets = [], []
+    mission_files = [p for p in files if kinds[p] in ("mission_ma", "mission_mi")]
+    for p in mission_files:
+        w, st, rj = parse_mission_file(p, deployment)
+        wpts.append(w)
+        sets.append(st)
+        got.add(UNASSIGNED, rejects=rj)
+    res.n_files = len(slocum) + len(logs) + len(mission_files)
+    todo = sorted(set(got.surf) | set(got.rejects) | set(got.sens))
+    fresh = {m: _mission_tables(m, got, read.series.get(m), deployment, rules)
+             for m in todo if missions is None or m in missions}
+    for m, t in fresh.items():
+        res.n_surfacings += len(t[SURFACINGS.name])
+        res.n_segments += len(t[SEGMENTS.name])
+        res.n_rejects += len(t[REJECTS.name])
+        res.n_rejected_files += int((t[REJECTS.name]["kind"] == "file").sum())
+        if m != UNASSIGNED:
+            res.missions.append(m)
+    jobs = [(t[tab.name], dep_dir / "missions" / m / tab.path, tab.schema) for m, t in fresh.items() for tab in _PARTS]
+    if mission_files or missions is None:  # a one-mission ingest without mission files keeps them
+        jobs += [(_frame(WAYPOINTS, pd.concat(wpts, ignore_index=True) if wpts else []), dep_dir / WAYPOINTS.path,
+                  WAYPOINTS.schema),
+                 (_frame(SETTINGS, pd.concat(sets, ignore_index=True) if sets else []), dep_dir / SETTINGS.path,
+                  SETTINGS.schema)]
+    _write_all(jobs)
+    _aggregate(dep_dir, fresh)
+    _log_counts(res, fresh)
+    return res
+
+
+def _log_counts(res: IngestResult, fresh: dict[str, dict[str, pd.DataFrame]]) -> None:
+    by_kind: dict[str, int] = {}
+    for t in fresh.values():
+        for kind, n in t[REJECTS.name]["kind"].value_counts().items():
+            by_kind[kind] = by_kind.get(kind, 0) + int(n)
+    log.info("ingest %s: %d input files = %d read + %d rejected; %d surfacings kept, %d surfacing records "
+             "rejected (repeats / merged / no fix); %d fixes rejected; %d other records rejected; %d segments; "
+             "%d missions", res.deployment_dir.name, res.n_files, res.n_files - res.n_rejected_files,
+             res.n_rejected_files, res.n_surfacings, by_kind.get("surfacing", 0), by_kind.get("fix", 0),
+             by_kind.get("record", 0), res.n_segments, len(res.missions))
+    if res.missing_caches:
+        log.warning("%s", res.missing_cache_error())
+
+
+def _write_all(jobs: list[tuple[pd.DataFrame, Path, object]]) -> None:
+    """Write tables atomically, a few at a time (Parquet encoding and fsync release the GIL)."""
+    with ThreadPoolExecutor(max_workers=4) as pool:
+        for f in [pool.submit(write_table, df, path, schema) for df, path, schema in jobs]:
+            f.result()
+
+
+def aggregate(deployment_dir: Path) -> None:
+    """Rebuild the deployment-level tables as the concatenation of the mission partitions
+    (surfacings ordered in time); make sure waypoints / settings tables exist."""
+    _aggregate(Path(deployment_dir), {})
+
+
+def _aggregate(deployment_dir: Path, fresh: dict[str, dict[str, pd.DataFrame]]) -> None:
+    """:func:`aggregate`, taking the partitions just written (``fresh[mission][table]``) from memory."""
+    parts_dir = deployment_dir / "missions"
+    missions = sorted({p.name for p in parts_dir.iterdir() if p.is_dir()} if parts_dir.is_dir() else set())
+    jobs = []
+    for table in _PARTS:
+        frames = [fresh[m][table.name] if m in fresh else read_table(parts_dir / m / table.path)
+                  for m in missions if m in fresh or (parts_dir / m / table.path).exists()]
+        frames = [f for f in frames if len(f)]
+        df = pd.concat(frames, ignore_index=True) if frames else empty_frame(table)
+        if table is SURFACINGS and len(df):
+            df = df.sort_values(["time_utc", "mission"], kind="stable").reset_index(drop=True)
+        jobs.append((df, deployment_dir / table.path, table.schema))
+    jobs += [(empty_frame(t), deployment_dir / t.path, t.schema) for t in (WAYPOINTS, SETTINGS)
+             if not (deployment_dir / t.path).exists()]
+    _write_all(jobs)
+
+
+__all__ = ["IngestResult", "aggregate", "ingest"]
