@@ -92,14 +92,3 @@ class AnalyticField:
         u = np.broadcast_to(np.asarray(u, float), lats.shape).copy()
         v = np.broadcast_to(np.asarray(v, float), lats.shape).copy()
         return Sample(u, v, np.zeros(lats.shape, dtype=np.int8))
-
-
-@dataclass
-class UniformCurrent(AnalyticField):
-    """The same current everywhere and always."""
-
-    u_east_mps: float = 0.0
-    v_north_mps: float = 0.0
-
-    def velocity(self, t_s, lat, lon, depth):
-        return np.full(np.shape(lat), self.u_east_mps), np.full(np.shape(lat), self.v_north_mps)

@@ -1,0 +1,250 @@
+"""The one sampler behind every file reader: currents on a 2-D (curvilinear or rectilinear) grid
+of rho points, in snapshots, with s-coordinate levels (ROMS), fixed depth levels, or none.
+
+Sampling is vectorised: k-d tree + local bilinear inverse horizontally (at constant s or at a
+fixed level), linear in depth within the column at the point, linear in time between the two
+snapshots around each time. Points on land, outside the grid, outside the time span or below the
+bottom get NaN and a reason code; nothing is clamped or extrapolated. Above the shallowest level
+(and, in ROMS, between the deepest rho level and the bottom) the current of the nearest level is
+used: those half-cells are inside the model and that is the model's value there. Times inside
+a gap of the snapshots longer than 1.5 median steps (a missing file) are ``outside_time``.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from pipeline.ocean.base import BELOW_BOTTOM, LAND, OK, OUTSIDE_SPACE, OUTSIDE_TIME, Coverage, Sample
+from pipeline.ocean.sampler import CurvilinearGrid, corners_all
+from pipeline.ocean.vertical import z_levels, z_of
+
+#: memory for cached snapshots (bytes); at least two are always kept
+CACHE_BYTES = 512 * 2**20
+
+
+@dataclass
+class Sigma:
+    """ROMS s-coordinates: ``s``/``cs`` (N,), bottom first; ``h_m`` (ny, nx); ``hc_m``; Vtransform."""
+
+    s: np.ndarray
+    cs: np.ndarray
+    h_m: np.ndarray
+    hc_m: float
+    vtransform: int
+
+
+@dataclass
+class Levels:
+    """Fixed depth levels (m, positive down, increasing)."""
+
+    depths_m: np.ndarray
+
+
+@dataclass
+class Snapshot:
+    """One time's currents on the rho grid: east/north (N, ny, nx) (or (ny, nx) without levels),
+    and the free surface (ny, nx; zeros when the product has none)."""
+
+    u_east: np.ndarray
+    v_north: np.ndarray
+    zeta: np.ndarray
+
+
+@dataclass
+class GriddedReader:
+    """An :class:`pipeline.ocean.base.OceanReader` over gridded snapshots.
+
+    ``load(k0, k1)`` returns the :class:`Snapshot` s at ``times[k0:k1]`` (one read); ``water`` marks sea points,
+    ``interior`` the points where currents exist (ROMS: all but the outer ring after
+    destaggering); ``vertical`` is :class:`Sigma`, :class:`Levels` or None (depth-independent).
+    """
+
+    name: str
+    grid: CurvilinearGrid
+    times: np.ndarray
+    load: Callable[[int, int], list[Snapshot]]
+    water: np.ndarray
+    interior: np.ndarray
+    vertical: Sigma | Levels | None
+    synthetic: bool = False
+    attrs: dict[str, Any] = field(default_factory=dict)
+    close: Callable[[], None] = lambda: None
+
+    def __post_init__(self) -> None:
+        self.times = np.asarray(self.times, "datetime64[ns]")
+        self._cache: OrderedDict[int, Snapshot] = OrderedDict()
+
+    def snapshot(self, k: int) -> Snapshot:
+        """The snapshot at ``times[k]`` (cached, least recently used dropped)."""
+        if k not in self._cache:
+            self._store(int(k), self.load(int(k), int(k) + 1))
+        self._cache.move_to_end(k)
+        return self._cache[k]
+
+    def _store(self, k0: int, snaps: list[Snapshot]) -> None:
+        for n, snap in enumerate(snaps):
+            self._cache[k0 + n] = snap
+            self._cache.move_to_end(k0 + n)
+        size = sum(a.nbytes for a in (snaps[0].u_east, snaps[0].v_north, snaps[0].zeta))
+        while len(self._cache) > max(2, CACHE_BYTES // size):
+            self._cache.popitem(last=False)
+
+    def _prefetch(self, ks: np.ndarray) -> None:
+        """Read the missing snapshots among ``ks`` in runs of consecutive indices (one read per
+        run) when they fit in the cache; otherwise they are read one by one as needed."""
+        missing = np.array(sorted(set(ks.tolist()) - set(self._cache)), dtype=int)
+        if missing.size < 2:
+            return
+        first = self.load(int(missing[0]), int(missing[0]) + 1)
+        size = sum(a.nbytes for a in (first[0].u_east, first[0].v_north, first[0].zeta))
+        if (len(self._cache) + missing.size) * size > CACHE_BYTES:
+            return
+        self._store(int(missing[0]), first)
+        rest = missing[1:]
+        for run in np.split(rest, np.flatnonzero(np.diff(rest) != 1) + 1):
+            if run.size:
+                self._store(int(run[0]), self.load(int(run[0]), int(run[-1]) + 1))
+
+    def column_z_m(self, k: int, j: int, i: int) -> np.ndarray:
+        """Heights z (m, positive up, bottom first) of the levels of rho column (j, i) at
+        ``times[k]`` (s-coordinates with that snapshot's zeta; fixed levels: minus their depths)."""
+        if isinstance(self.vertical, Sigma):
+            v = self.vertical
+            return z_levels(v.s, v.cs, v.h_m[j, i], self.snapshot(k).zeta[j, i], v.hc_m, v.vtransform)
+        if isinstance(self.vertical, Levels):
+            return -self.vertical.depths_m[::-1]
+        raise ValueError(f"{self.name}: depth-independent currents have no levels")
+
+    def coverage(self) -> Coverage:
+        if isinstance(self.vertical, Sigma):
+            max_depth = float(np.max(self.vertical.h_m[self.water])) if self.water.any() else 0.0
+        elif isinstance(self.vertical, Levels):
+            max_depth = float(self.vertical.depths_m[-1])
+        else:
+            max_depth = float("inf")
+        lon = self.grid.lon
+        return Coverage(self.times[0], self.times[-1], float(self.grid.lat.min()), float(self.grid.lat.max()),
+                        float(lon.min()), float(lon.max()), max_depth)
+
+    def sample(self, times, lats, lons, depths) -> Sample:
+        """Currents (east, north; m/s) at the points; see the module docstring."""
+        times, lats, lons, depths = np.broadcast_arrays(
+            np.asarray(times, "datetime64[ns]"), np.asarray(lats, float), np.asarray(lons, float),
+            np.asarray(depths, float))
+        shape = lats.shape
+        t = times.ravel().astype(np.int64)
+        nat = np.isnat(times.ravel())
+        tk = self.times.astype(np.int64)
+        reason = np.full(t.size, OK, np.int8)
+        if tk.size == 1:
+            k = np.zeros(t.size, np.intp)
+            w = np.zeros(t.size)
+            reason[(t != tk[0]) | nat] = OUTSIDE_TIME
+        else:
+            k = np.clip(np.searchsorted(tk, t, side="right") - 1, 0, tk.size - 2)
+            step = np.diff(tk)
+            w = (t - tk[k]) / step[k].astype(float)
+            # a gap in the snapshots (a missing file) is not interpolated across
+            gap = step[k] > 1.5 * np.median(step)
+            reason[(t < tk[0]) | (t > tk[-1]) | nat | (gap & (t != tk[k]) & (t != tk[k + 1]))] = OUTSIDE_TIME
+        j, i, fy, fx, inside = self.grid.locate(lats.ravel(), lons.ravel())
+        free = reason == OK
+        reason[free & ~(inside & corners_all(self.interior, j, i))] = OUTSIDE_SPACE
+        free = reason == OK
+        reason[free & ~corners_all(self.water, j, i)] = LAND
+        depth = np.maximum(depths.ravel(), 0.0)  # a few decimetres above the surface read as the surface
+        reason[(reason == OK) & ~np.isfinite(depth)] = OUTSIDE_SPACE
+        u = np.full(t.size, np.nan)
+        v = np.full(t.size, np.nan)
+        ok = reason == OK
+        needed = np.unique(k[ok])
+        if needed.size:
+            snap = self.snapshot(int(needed[0]))
+            size = sum(a.nbytes for a in (snap.u_east, snap.v_north, snap.zeta))
+            per_group = max(1, CACHE_BYTES // size // 2 - 1)  # intervals whose snapshots fit in memory
+            for group in np.array_split(needed, -(-needed.size // per_group)):
+                sel = np.flatnonzero(ok & (k >= group[0]) & (k <= group[-1]))
+                ks = np.union1d(group, group + 1) if tk.size > 1 else group
+                self._prefetch(ks)
+                snaps = [self.snapshot(int(q)) for q in ks]
+                stacked = tuple(np.stack([getattr(sn, a) for sn in snaps]) for a in ("u_east", "v_north", "zeta"))
+                args = (j[sel], i[sel], fy[sel], fx[sel], depth[sel])
+                u0, v0, bad0 = self._at(stacked, np.searchsorted(ks, k[sel]), *args)
+                if tk.size > 1:
+                    u1, v1, bad1 = self._at(stacked, np.searchsorted(ks, k[sel] + 1), *args)
+                    ww = w[sel]
+                    u0, v0, bad0 = u0 + ww * (u1 - u0), v0 + ww * (v1 - v0), bad0 | bad1
+                u[sel], v[sel] = u0, v0
+                reason[sel[bad0]] = BELOW_BOTTOM
+        bad = ~(np.isfinite(u) & np.isfinite(v))
+        reason[(reason == OK) & bad] = BELOW_BOTTOM if isinstance(self.vertical, Levels) else LAND
+        u[reason != OK] = np.nan
+        v[reason != OK] = np.nan
+        return Sample(u.reshape(shape), v.reshape(shape), reason.reshape(shape))
+
+    def _at(self, stacked, q, j, i, fy, fx, depth):
+        """Currents at located points from stacked snapshots (``stacked`` = east, north, zeta
+        with a leading snapshot axis; ``q`` = each point's snapshot): (u, v, below_bottom)."""
+        wts = ((1 - fy) * (1 - fx), (1 - fy) * fx, fy * (1 - fx), fy * fx)
+        east, north, zeta_all = stacked
+        ny, nx = self.grid.shape
+        cell = j * nx + i
+        corners = (cell, cell + 1, cell + nx, cell + nx + 1)  # flat indices in one 2-D field
+        in_snap = q * (ny * nx)
+
+        def horiz(a2):
+            flat = a2.ravel()
+            return sum(flat.take(c) * wc for c, wc in zip(corners, wts))
+
+        def horiz_q(a3):
+            flat = a3.ravel()
+            return sum(flat.take(in_snap + c) * wc for c, wc in zip(corners, wts))
+
+        def at_level(a4, lev):
+            flat = a4.ravel()
+            off = in_snap * a4.shape[1] + lev * (ny * nx)
+            return sum(flat.take(off + c) * wc for c, wc in zip(corners, wts))
+
+        vert = self.vertical
+        if vert is None:
+            return horiz_q(east), horiz_q(north), np.zeros(j.size, bool)
+        if isinstance(vert, Sigma):
+            h = horiz(vert.h_m)
+            zeta = horiz_q(zeta_all)
+            target = zeta - depth
+            below = target < -h - 1e-9
+            # count the levels below the target without forming every z: z is increasing in
+            # the stretched height sh = hc s + (h - hc) C (Vtransform 1) or hc s + h C (2)
+            if vert.vtransform == 1:
+                st = (target - zeta) / (1.0 + zeta / h)
+                sh = vert.hc_m * vert.s + (h[:, None] - vert.hc_m) * vert.cs
+            else:
+                st = (target - zeta) / (zeta + h) * (vert.hc_m + h)
+                sh = vert.hc_m * vert.s + h[:, None] * vert.cs
+            above = (sh < st[:, None]).sum(axis=1)
+            n_lev = vert.s.size
+            lo, hi = np.clip(above - 1, 0, n_lev - 1), np.clip(above, 0, n_lev - 1)
+            pair = np.stack([lo, hi], axis=1)
+            zz = z_of(vert.s[pair], vert.cs[pair], h[:, None], zeta[:, None], vert.hc_m, vert.vtransform)
+            z_lo, z_hi = zz[:, 0], zz[:, 1]
+        else:
+            zc = -vert.depths_m[::-1]  # ascending z (deepest first), like ROMS
+            target = -depth
+            below = depth > vert.depths_m[-1] + 1e-9
+            n_lev = zc.size
+            above = np.searchsorted(zc, target, side="left")  # levels strictly below the target
+            lo, hi = np.clip(above - 1, 0, n_lev - 1), np.clip(above, 0, n_lev - 1)
+            z_lo, z_hi = zc[lo], zc[hi]
+        wz = np.where(hi > lo, (target - z_lo) / np.where(hi > lo, z_hi - z_lo, 1.0), 0.0)
+        if isinstance(vert, Levels):  # back to the file's level order (shallowest first)
+            lo, hi = n_lev - 1 - lo, n_lev - 1 - hi
+        out = []
+        for a4 in (east, north):
+            a_lo, a_hi = at_level(a4, lo), at_level(a4, hi)
+            out.append(a_lo + wz * (a_hi - a_lo))
+        return out[0], out[1], below

@@ -1,0 +1,179 @@
+"""Native ROMS output (history / averages / surface files, local or OPeNDAP) as a reader.
+
+* s-coordinates to depth with ``Vtransform`` 1 or 2 from ``Cs_r`` (or ``Vstretching`` 1-4 with
+  ``theta_s``/``theta_b`` when ``Cs_r`` is missing), ``hc``, ``h`` and ``zeta``;
+* u/v moved from the C-grid (``xi_u``, ``eta_v``) to rho points (mean of the two faces; land
+  faces count as 0 velocity, as in ROMS) and rotated to east/north by ``angle``
+  (east = u cos a - v sin a, north = u sin a + v cos a);
+* land from ``mask_rho``/``mask_u``/``mask_v`` (fill values are never trusted);
+* times from the ``ocean_time`` units and calendar.
+
+Anything that had to be assumed is logged and recorded in ``reader.attrs["assumed"]``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import cftime
+import numpy as np
+import xarray as xr
+
+from pipeline import geo
+from pipeline.errors import ConfigError
+from pipeline.log import get_logger
+from pipeline.ocean.gridded import GriddedReader, Sigma, Snapshot
+from pipeline.ocean.sampler import CurvilinearGrid
+from pipeline.ocean.vertical import s_levels, stretching
+
+log = get_logger(__name__)
+
+#: (u, v) variable pairs tried in order: 3-D currents, surface currents, depth-averaged currents
+_UV_NAMES = (("u", "v"), ("u_sur", "v_sur"), ("u_surface", "v_surface"), ("ubar", "vbar"))
+
+
+def decode_times(var: xr.DataArray, where: str) -> np.ndarray:
+    """Decode a CF time variable (numbers + ``units`` + ``calendar``) to datetime64[ns] UTC."""
+    if np.issubdtype(var.dtype, np.datetime64):
+        return var.values.astype("datetime64[ns]")
+    units = var.attrs.get("units") or var.encoding.get("units")
+    if not units or " since " not in units:
+        raise ConfigError(f"{where}: time variable {var.name!r} has no 'units' like 'seconds since 1970-01-01'; "
+                          "fix the file's attributes")
+    calendar = var.attrs.get("calendar") or var.encoding.get("calendar") or "standard"
+    dates = cftime.num2date(np.asarray(var.values, float), units, calendar, only_use_cftime_datetimes=False,
+                            only_use_python_datetimes=True)
+    return np.array([np.datetime64(d.replace(tzinfo=None), "ns") for d in np.atleast_1d(dates)])
+
+
+def grid_angle_rad(lat_deg: np.ndarray, lon_deg: np.ndarray) -> np.ndarray:
+    """Angle (rad, counter-clockwise from east) of the XI direction of a grid, from the geodesic
+    bearing between neighbouring points (central differences, one-sided at the edges)."""
+    ip = np.r_[1:lat_deg.shape[1], lat_deg.shape[1] - 1]
+    im = np.r_[0, 0:lat_deg.shape[1] - 1]
+    _, bearing = geo.inverse(lat_deg[:, im], lon_deg[:, im], lat_deg[:, ip], lon_deg[:, ip])
+    return np.deg2rad(geo.wrap180(90.0 - bearing))
+
+
+def _scalar(ds: xr.Dataset, name: str, options: dict, assumed: dict, default: Any = None, where: str = ""):
+    if name in options:
+        assumed[name] = options[name]
+        return options[name]
+    if name in ds.variables:
+        return ds[name].values.item() if ds[name].size == 1 else ds[name].values
+    if name in ds.attrs:
+        return ds.attrs[name]
+    if default is None:
+        raise ConfigError(f"{where}: ROMS parameter {name!r} is missing; pass it in the source options "
+                          f"(e.g. options={{'{name}': ...}})")
+    assumed[name] = default
+    log.warning("%s: ROMS parameter %s missing, assumed %r", where, name, default)
+    return default
+
+
+def _vertical(ds: xr.Dataset, h: np.ndarray, options: dict, assumed: dict, where: str) -> Sigma:
+    n = ds.sizes["s_rho"]
+    vt = int(_scalar(ds, "Vtransform", options, assumed, 1, where))
+    s = np.asarray(ds["s_rho"].values, float) if "s_rho" in ds.variables else s_levels(n)
+    if "Cs_r" in ds.variables and "Cs_r" not in options:
+        cs = np.asarray(ds["Cs_r"].values, float)
+    else:
+        vs = int(_scalar(ds, "Vstretching", options, assumed, 1, where))
+        cs = stretching(s, vs, float(_scalar(ds, "theta_s", options, assumed, where=where)),
+                        float(_scalar(ds, "theta_b", options, assumed, where=where)))
+    hc = float(_scalar(ds, "hc", options, assumed, where=where))
+    if s[0] > s[-1]:
+        raise ConfigError(f"{where}: s_rho must increase from the bottom (-1) to the surface (0)")
+    return Sigma(s, cs, h, hc, vt)
+
+
+def _mask(ds: xr.Dataset, name: str, fallback: np.ndarray) -> np.ndarray:
+    if name in ds.variables:
+        m = np.asarray(ds[name].values, float)
+        return np.isfinite(m) & (m > 0.5)
+    return fallback
+
+
+def open_roms(ds: xr.Dataset, name: str, options: dict | None = None) -> GriddedReader:
+    """A reader over a native ROMS dataset (opened with ``decode_times=False`` or not).
+
+    ``options`` override or supply parameters: ``Vtransform``, ``Vstretching``, ``theta_s``,
+    ``theta_b``, ``hc``, ``u``/``v`` variable names.
+    """
+    options = dict(options or {})
+    assumed: dict[str, Any] = {}
+    where = name
+    for req in ("lat_rho", "lon_rho", "ocean_time"):
+        if req not in ds.variables:
+            raise ConfigError(f"{where}: not a ROMS file (no {req!r}); give kind='depth_level' or 'cf' if it is gridded")
+    lat = np.asarray(ds["lat_rho"].values, float)
+    lon = np.asarray(ds["lon_rho"].values, float)
+    if np.nanmax(np.abs(lat)) > 90 or np.nanmax(np.abs(lon)) > 360:
+        raise ConfigError(f"{where}: lat_rho/lon_rho are not degrees (|lat| <= 90, |lon| <= 360)")
+    ny, nx = lat.shape
+    uname, vname = options.pop("u", None), options.pop("v", None)
+    if uname is None:
+        pair = next((p for p in _UV_NAMES if p[0] in ds.variables and p[1] in ds.variables), None)
+        if pair is None:
+            raise ConfigError(f"{where}: no u/v currents found (tried {_UV_NAMES}); pass options u=..., v=...")
+        uname, vname = pair
+    u_var, v_var = ds[uname], ds[vname]
+    if u_var.shape[-2:] != (ny, nx - 1) or v_var.shape[-2:] != (ny - 1, nx):
+        raise ConfigError(f"{where}: {uname}{u_var.shape} / {vname}{v_var.shape} are not on the C-grid of "
+                          f"rho {lat.shape} (u: eta_rho x xi_rho-1, v: eta_rho-1 x xi_rho)")
+    water = _mask(ds, "mask_rho", np.ones(lat.shape, bool))
+    if "mask_rho" not in ds.variables:
+        assumed["mask_rho"] = "all water (no mask in the file)"
+    mask_u = _mask(ds, "mask_u", water[:, :-1] & water[:, 1:])
+    mask_v = _mask(ds, "mask_v", water[:-1] & water[1:])
+    if "angle" in ds.variables:
+        angle = np.asarray(ds["angle"].values, float)
+        if str(ds["angle"].attrs.get("units", "radians")).startswith("deg"):
+            angle = np.deg2rad(angle)
+    else:
+        angle = grid_angle_rad(lat, lon)
+        assumed["angle"] = "computed from the grid geometry (no angle in the file)"
+    cos_a, sin_a = np.cos(angle).astype(np.float32), np.sin(angle).astype(np.float32)
+    three_d = "s_rho" in u_var.dims
+    vertical = None
+    if three_d:
+        h = np.asarray(ds["h"].values, float) if "h" in ds.variables else None
+        if h is None:
+            raise ConfigError(f"{where}: 3-D currents need the bathymetry 'h'; add the grid file's h")
+        vertical = _vertical(ds, h, options, assumed, where)
+    else:
+        assumed["depth"] = f"{uname}/{vname} have no levels: the same current is used at every depth"
+        log.warning("%s: %s", where, assumed["depth"])
+    has_zeta = "zeta" in ds.variables and three_d
+    if three_d and not has_zeta:
+        assumed["zeta"] = "0 (no zeta in the file)"
+    time_dim = "ocean_time"
+
+    def load(k0: int, k1: int) -> list[Snapshot]:
+        sl = {time_dim: slice(k0, k1)}
+        # float32 (the files' precision) keeps the cache and the reads small
+        u = np.where(mask_u, np.asarray(u_var.isel(sl).values, np.float32), np.float32(0))
+        v = np.where(mask_v, np.asarray(v_var.isel(sl).values, np.float32), np.float32(0))
+        ur = np.full(u.shape[:-1] + (nx,), np.nan, np.float32)
+        vr = np.full(v.shape[:-2] + (ny, nx), np.nan, np.float32)
+        ur[..., 1:-1] = 0.5 * (u[..., :-1] + u[..., 1:])
+        vr[..., 1:-1, :] = 0.5 * (v[..., :-1, :] + v[..., 1:, :])
+        east, north = ur * cos_a - vr * sin_a, ur * sin_a + vr * cos_a
+        zeta = (np.nan_to_num(np.asarray(ds["zeta"].isel(sl).values, float)) * water
+                if has_zeta else np.zeros((k1 - k0, ny, nx)))
+        return [Snapshot(east[n], north[n], zeta[n]) for n in range(k1 - k0)]
+
+    interior = np.zeros((ny, nx), bool)
+    interior[1:-1, 1:-1] = True
+    times = decode_times(ds["ocean_time"], where)
+    order = np.argsort(times, kind="stable")
+    if np.any(order != np.arange(times.size)) or np.any(np.diff(times[order]) == np.timedelta64(0)):
+        raise ConfigError(f"{where}: ocean_time must be strictly increasing")
+    synthetic_attr = str(ds.attrs.get("synthetic", ""))
+    attrs = {"source": name, "kind": "roms", "variables": [uname, vname], "assumed": assumed,
+             "vtransform": vertical.vtransform if vertical else None, "synthetic": synthetic_attr}
+    if assumed:
+        log.info("%s: assumed %s", where, assumed)
+    return GriddedReader(name=name, grid=CurvilinearGrid(lat, lon), times=times, load=load, water=water,
+                         interior=interior, vertical=vertical, synthetic=bool(synthetic_attr), attrs=attrs,
+                         close=ds.close)

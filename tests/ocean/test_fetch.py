@@ -1,0 +1,230 @@
+"""fetch(): per-mission subsets from a file, over HTTP byte ranges from a real local server, and
+synthetic; the cache (a re-run reads nothing); per-segment coverage; a server that goes away."""
+
+from __future__ import annotations
+
+import functools
+import shutil
+
+import numpy as np
+import pandas as pd
+import pytest
+import xarray as xr
+
+from pipeline import io
+from pipeline.config import OceanSourceSpec
+from pipeline.errors import FetchError, NotCoveredError, OutsideTemporalCoverageError
+from pipeline.ocean import fetch, open_fetched, open_reader, source
+from pipeline.ocean.base import OK
+from pipeline.schema import SEGMENTS
+from tests.conftest import ROMS
+from tests.ocean.range_server import RangeServer
+
+TXLA = ROMS / "txla_subset_61x61.nc"
+T0 = pd.Timestamp("2009-11-19T12:30", tz="UTC")
+
+
+def _segments(mission: str, rows: list[tuple]) -> pd.DataFrame:
+    """rows: (start_time, hours, (lat0, lon0), (lat1, lon1))."""
+    recs = []
+    for k, (t, hours, (la0, lo0), (la1, lo1)) in enumerate(rows):
+        recs.append({
+            "deployment": "dep", "glider": "g", "mission": mission, "segment_id": k, "start_surfacing_id": k,
+            "end_surfacing_id": k + 1, "start_time_utc": t, "end_time_utc": t + pd.Timedelta(hours=hours),
+            "start_lat_deg": la0, "start_lon_deg": lo0, "wpt_lat_deg": la1, "wpt_lon_deg": lo1,
+            "end_lat_deg": la1, "end_lon_deg": lo1, "water_vx_mps": np.nan, "water_vy_mps": np.nan,
+            "max_depth_m": 60.0, "pitch_dive_deg": np.nan, "pitch_climb_deg": np.nan, "heading_deg": np.nan,
+            "speed_mps": np.nan, "duration_s": hours * 3600.0, "range_wpt_m": np.nan})
+    df = pd.DataFrame(recs, columns=SEGMENTS.names)
+    for c in ("start_time_utc", "end_time_utc"):
+        df[c] = df[c].astype("datetime64[ns, UTC]")
+    return df
+
+
+@pytest.fixture(scope="module")
+def water():
+    """Two water points well inside the TXLA subset, ~3 km apart."""
+    r = open_reader(TXLA)
+    j, i = 20, 30
+    assert r.water[j - 3:j + 4, i - 3:i + 4].all()
+    return (r.grid.lat[j, i], r.grid.lon[j, i]), (r.grid.lat[j + 1, i + 2], r.grid.lon[j + 1, i + 2])
+
+
+@pytest.fixture()
+def deployment(tmp_path, water):
+    a, b = water
+    dep = tmp_path / "dep"
+    rows = [(T0, 1.5, a, b), (T0 + pd.Timedelta(hours=1.5), 1.0, b, a),
+            (T0 + pd.Timedelta(days=2), 1.0, a, b),            # after the file's last snapshot
+            (T0, 1.0, (10.0, -60.0), (10.01, -60.0))]          # far outside the grid
+    io.write_table(_segments("g-2009-323-0-0", rows), dep / "missions" / "g-2009-323-0-0" / "segments.parquet",
+                   SEGMENTS.schema)
+    return dep
+
+
+def _track(water, n=500):
+    (la0, lo0), (la1, lo1) = water
+    f = np.linspace(0, 1, n)
+    times = np.datetime64("2009-11-19T12:30", "ns") + (f * 2.5 * 3600e9).astype("timedelta64[ns]")
+    return times, la0 + f * (la1 - la0), lo0 + f * (lo1 - lo0), 5 + 50 * f
+
+
+def test_fetch_from_file_caches_subset_and_records_coverage(deployment, tmp_path, water):
+    spec = OceanSourceSpec(name="txla", location="file", path=str(TXLA))
+    res = fetch(deployment, spec, tmp_path / "cache")
+    mission = "g-2009-323-0-0"
+    assert len(res.fetched) == 1 and not res.reused
+    rec = io.read_json(res.records[mission])
+    assert rec["sha256"] and rec["time_coverage"] == ["2009-11-19T12:00:00.000000000", "2009-11-19T16:00:00.000000000"]
+    errors = [s["error"] for s in rec["segments"]]
+    assert errors == ["", "", "OutsideTemporalCoverageError", "OutsideSpatialCoverageError"]
+    assert [s["segment_id"] for s in res.not_covered[mission]] == [2, 3]
+    with xr.open_dataset(res.fetched[0]) as sub:
+        assert sub.sizes["eta_rho"] < 61 and sub.sizes["xi_u"] == sub.sizes["xi_rho"] - 1
+        assert "temp" not in sub
+    # the subset samples exactly like the full file along the segments
+    pts = _track(water)
+    got, want = open_fetched(deployment, mission).sample(*pts), open_reader(TXLA).sample(*pts)
+    assert np.all(got.reason == OK)
+    np.testing.assert_allclose(got.u_east_mps, want.u_east_mps, atol=1e-6)
+    np.testing.assert_allclose(got.v_north_mps, want.v_north_mps, atol=1e-6)
+    again = fetch(deployment, spec, tmp_path / "cache")
+    assert not again.fetched and again.reused == res.fetched
+
+
+def test_fetch_over_http_byte_ranges_matches_file_and_survives_a_server_stop(deployment, tmp_path, monkeypatch):
+    monkeypatch.setattr(source, "RETRY_DELAY_S", 0.01)
+    # xarray retries each failed remote read itself (6 times, 0.5 s doubling: ~30 s); keep them quick here
+    import xarray.backends.netCDF4_ as xr_nc4
+
+    quick = functools.partial(xr_nc4.robust_getitem, max_retries=1, initial_delay=1)
+    monkeypatch.setattr(xr_nc4, "robust_getitem", quick)
+    served = tmp_path / "served"
+    served.mkdir()
+    shutil.copy(TXLA, served / TXLA.name)
+    local = fetch(deployment, OceanSourceSpec(name="txla", location="file", path=str(TXLA)), tmp_path / "c1")
+    with RangeServer(served) as srv:  # a complete fetch over HTTP: how many requests it takes
+        port = srv.port
+        spec = OceanSourceSpec(name="txla", location="opendap", path=srv.url(TXLA.name))
+        fetch(deployment, spec, tmp_path / "c0")
+        sizes = [int(b) - int(a) for a, b in (r[6:].split("-") for r in srv.httpd.log if r.startswith("bytes="))]
+        biggest = 1 + int(np.argmax(sizes))  # the read of the currents' data (the largest range)
+    shutil.rmtree(deployment / "ocean")  # forget that fetch
+    # one failed request (a transient 503) while reading the currents: retried, the data equal the file's
+    with RangeServer(served, port=port, fail_requests=[biggest]):
+        glitch = fetch(deployment, spec, tmp_path / "c1b")
+    with xr.open_dataset(glitch.fetched[0]) as a, xr.open_dataset(local.fetched[0]) as b:
+        np.testing.assert_array_equal(a.u.values, b.u.values)
+    shutil.rmtree(deployment / "ocean")
+    with RangeServer(served, port=port, stop_after=biggest - 1):  # goes away while reading the currents
+        with pytest.raises(FetchError, match="failed after 4 attempts"):
+            fetch(deployment, spec, tmp_path / "c2")
+    assert not list((tmp_path / "c2").glob("*.nc")) and not (deployment / "ocean").exists()  # nothing half-written
+    with RangeServer(served, port=port):  # back: the next run completes
+        res = fetch(deployment, spec, tmp_path / "c2")
+    assert len(res.fetched) == 1
+    with xr.open_dataset(res.fetched[0]) as a, xr.open_dataset(local.fetched[0]) as b:
+        for name in ("u", "v", "zeta", "lat_rho", "mask_u"):
+            np.testing.assert_array_equal(a[name].values, b[name].values)
+    rec = io.read_json(res.records["g-2009-323-0-0"])
+    assert rec["paths"] == [spec.path]
+
+
+def test_synthetic_source_generates_a_labelled_roms_file(deployment, tmp_path, water):
+    spec = OceanSourceSpec(name="synth", location="synthetic",
+                           synthetic={"field": "uniform", "params": {"u_east_mps": 0.2, "v_north_mps": -0.1},
+                                      "resolution_m": 1500, "n_levels": 5})
+    dep = tmp_path / "dep2"
+    a, b = water
+    io.write_table(_segments("m1", [(T0, 2.0, a, b), (T0 + pd.Timedelta(days=3), 3.0, b, a)]),
+                   dep / "missions" / "m1" / "segments.parquet", SEGMENTS.schema)
+    res = fetch(dep, spec, tmp_path / "cache")
+    rec = io.read_json(res.records["m1"])
+    assert rec["synthetic"] is True and not res.not_covered
+    r = open_fetched(dep, "m1")
+    assert r.synthetic and r.name == "synth"
+    t = np.datetime64("2009-11-22T13:00", "ns")
+    s = r.sample(t, a[0], a[1], 20.0)
+    assert s.reason == OK and s.u_east_mps == pytest.approx(0.2, abs=1e-4)
+    assert not fetch(dep, spec, tmp_path / "cache").fetched
+
+
+def test_mission_without_any_covered_segment(tmp_path):
+    dep = tmp_path / "dep3"
+    io.write_table(_segments("m2", [(pd.Timestamp("2020-01-01", tz="UTC"), 1.0, (28.9, -89.2), (28.91, -89.2))]),
+                   dep / "missions" / "m2" / "segments.parquet", SEGMENTS.schema)
+    io.write_table(_segments("m3", []), dep / "missions" / "m3" / "segments.parquet", SEGMENTS.schema)  # no dives
+    res = fetch(dep, OceanSourceSpec(name="txla", location="file", path=str(TXLA)), tmp_path / "cache")
+    assert res.not_covered["m2"][0]["error"] == "OutsideTemporalCoverageError"
+    assert not res.fetched and set(res.records) == {"m2", "m3"}
+    with pytest.raises(OutsideTemporalCoverageError, match="covers none"):
+        open_fetched(dep, "m2")
+    with pytest.raises(NotCoveredError, match="no segments"):
+        open_fetched(dep, "m3")
+
+
+def test_template_and_glob_sources_of_hourly_files(tmp_path):
+    from pipeline.ocean import write_roms, zoo
+
+    field = zoo.TidalEllipse(mean_u_mps=0.1, semi_major_mps=0.05, semi_minor_mps=0.0,
+                             epoch=np.datetime64("2009-11-19", "ns"))
+    hours = np.datetime64("2009-11-19T10", "ns") + np.arange(8) * np.timedelta64(1, "h")
+    files = tmp_path / "model"
+    for t in hours:
+        stamp = pd.Timestamp(t).strftime("%Y%m%d%H")
+        write_roms(files / f"scb_fcst_{stamp}.nc", field, lat_range=(28.8, 29.0), lon_range=(-89.3, -89.1),
+                   times=[t, t + np.timedelta64(1, "h")], n_levels=4, resolution_m=2000, bathymetry=100.0)
+        # each file repeats the next file's first snapshot (files join without a gap)
+    dep = tmp_path / "dep"
+    io.write_table(_segments("m", [(T0, 1.0, (28.9, -89.2), (28.92, -89.18))]), dep / "missions" / "m" / "segments.parquet",
+                   SEGMENTS.schema)
+    tmpl = OceanSourceSpec(name="tmpl", location="template", path=str(files / "scb_fcst_{time:%Y%m%d%H}.nc"))
+    res = fetch(dep, tmpl, tmp_path / "cache")
+    rec = io.read_json(res.records["m"])
+    # 12:30-13:30: one snapshot before the start through one after the end (template step 1 h)
+    assert rec["time_coverage"] == ["2009-11-19T12:00:00.000000000", "2009-11-19T14:00:00.000000000"]
+    assert all("scb_fcst_2009111" in p for p in rec["paths"])
+    reader = open_fetched(dep, "m")
+    t = np.datetime64("2009-11-19T13:00", "ns")
+    want = field.sample(t, 28.91, -89.19, 10.0)
+    assert reader.sample(t, 28.91, -89.19, 10.0).u_east_mps == pytest.approx(want.u_east_mps, abs=1e-3)
+    globbed = open_reader(OceanSourceSpec(name="g", location="glob", path=str(files / "*.nc")))
+    assert globbed.times.size == 9 and globbed.synthetic  # repeated snapshots dropped
+    assert np.all(np.diff(globbed.times) == np.timedelta64(1, "h"))
+
+
+def test_source_descriptor_from_the_catalog():
+    from pathlib import Path
+
+    from pipeline.ocean.source import spec_from_argument
+
+    root = Path(__file__).resolve().parents[2]
+    spec = spec_from_argument(str(root / "catalog" / "ocean" / "txla.toml"))
+    assert spec.name == "txla" and spec.location == "file" and Path(spec.path).resolve() == (ROMS / "txla_full_grid.nc")
+    assert spec_from_argument("http://h/x_{time:%Y%m%d%H}.nc").location == "template"
+    assert spec_from_argument("http://h/x.nc#mode=bytes").location == "opendap"
+    assert spec_from_argument(str(root / "catalog" / "ocean" / "synthetic-coastal.toml")).synthetic["field"] == "coastal"
+
+
+def test_depth_level_product_subset_box_and_depths(tmp_path):
+    lat, lon = np.linspace(33.0, 34.0, 21), np.linspace(240.0, 242.0, 41)  # 0-360 longitudes
+    depths = np.array([0.0, 10.0, 25.0, 50.0, 100.0, 200.0])
+    shape = (3, depths.size, lat.size, lon.size)
+    u = np.broadcast_to(0.1 + 0.001 * depths[None, :, None, None], shape).copy()
+    ds = xr.Dataset({"u": (("time", "depth", "lat", "lon"), u), "v": (("time", "depth", "lat", "lon"), -u)},
+                    coords={"time": ("time", [0.0, 3.0, 6.0], {"units": "hours since 2009-11-19 12:00"}),
+                            "depth": depths, "lat": lat, "lon": lon})
+    path = tmp_path / "dl.nc"
+    ds.to_netcdf(path)
+    dep = tmp_path / "dep"
+    seg = _segments("m", [(T0, 2.0, (33.5, -119.0), (33.52, -118.98))])
+    seg["max_depth_m"] = 30.0
+    io.write_table(seg, dep / "missions" / "m" / "segments.parquet", SEGMENTS.schema)
+    res = fetch(dep, OceanSourceSpec(name="dl", location="file", path=str(path), kind="depth_level",
+                                     margin_deg=0.05), tmp_path / "cache")
+    with xr.open_dataset(res.fetched[0]) as sub:
+        assert list(sub.depth.values) == [0.0, 10.0, 25.0, 50.0]  # to the first level below the dive
+        assert sub.sizes["time"] == 2 and 4 <= sub.sizes["lon"] <= 12 and 4 <= sub.sizes["lat"] <= 12
+        assert sub.lon.min() < 241.0 < sub.lon.max()
+    s = open_fetched(dep, "m").sample(np.datetime64("2009-11-19T13:00", "ns"), 33.51, -118.99, 20.0)
+    assert s.reason == OK and s.u_east_mps == pytest.approx(0.12)
