@@ -10,6 +10,11 @@ from pipeline.errors import ConfigError
 from pipeline.types import OceanKind, OceanLocation, OnboardForm
 
 
+#: A goal waypoint farther than this from L is a bogus or far-off goal (seen in real data: (0, 0)):
+#: fetch keeps it out of the ocean subset's box, the UKF gives it no ellipse.
+MAX_WAYPOINT_RANGE_M = 50_000.0
+
+
 def _positive(name: str, value: float, *, allow_zero: bool = False) -> None:
     ok = value >= 0 if allow_zero else value > 0
     if not ok:
