@@ -26,7 +26,7 @@ import pandas as pd
 import xarray as xr
 
 from pipeline import geo, io
-from pipeline.config import OceanSourceSpec
+from pipeline.config import MAX_WAYPOINT_RANGE_M, OceanSourceSpec
 from pipeline.errors import ConfigError, NotCoveredError, OutsideSpatialCoverageError, OutsideTemporalCoverageError
 from pipeline.log import get_logger
 from pipeline.ocean import zoo
@@ -78,9 +78,19 @@ def _utc(series) -> np.ndarray:
     return pd.to_datetime(series, utc=True).dt.tz_localize(None).to_numpy("datetime64[ns]")
 
 
+def _positions(seg: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
+    """(n, 3) latitudes and longitudes of L, W and the end fix; W is NaN where it lies farther than
+    MAX_WAYPOINT_RANGE_M from L (a bogus goal must not blow up the subset's box)."""
+    lat = seg[["start_lat_deg", "wpt_lat_deg", "end_lat_deg"]].to_numpy(float, copy=True)
+    lon = seg[["start_lon_deg", "wpt_lon_deg", "end_lon_deg"]].to_numpy(float, copy=True)
+    far = ~(geo.inverse(lat[:, 0], lon[:, 0], lat[:, 1], lon[:, 1])[0] <= MAX_WAYPOINT_RANGE_M)
+    far &= np.isfinite(lat[:, 0]) & np.isfinite(lon[:, 0])  # without L, W is all there is
+    lat[far, 1] = lon[far, 1] = np.nan
+    return lat, lon
+
+
 def _points(seg: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
-    lat = np.concatenate([seg[c].to_numpy(float) for c in ("start_lat_deg", "wpt_lat_deg", "end_lat_deg")])
-    lon = np.concatenate([seg[c].to_numpy(float) for c in ("start_lon_deg", "wpt_lon_deg", "end_lon_deg")])
+    lat, lon = (a.ravel() for a in _positions(seg))
     ok = np.isfinite(lat) & np.isfinite(lon)
     return lat[ok], lon[ok]
 
@@ -94,20 +104,11 @@ def _safe(name: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.-]+", "_", name).strip("_.") or "ocean"
 
 
-def _sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
-
-
 def _coverage_status(reader: GriddedReader, seg: pd.DataFrame) -> list[dict]:
     """Per segment: ok, or the NotCoveredError subclass that applies (vectorised over segments)."""
     t0, t1 = _utc(seg["start_time_utc"]), _utc(seg["end_time_utc"])
     late = np.isnat(t0) | np.isnat(t1) | (t0 < reader.times[0]) | (t1 > reader.times[-1])
-    lat = seg[["start_lat_deg", "wpt_lat_deg", "end_lat_deg"]].to_numpy(float)
-    lon = seg[["start_lon_deg", "wpt_lon_deg", "end_lon_deg"]].to_numpy(float)
+    lat, lon = _positions(seg)
     fin = np.isfinite(lat) & np.isfinite(lon)
     inside = reader.grid.locate(lat, lon)[4].reshape(lat.shape) | ~fin
     outside = ~inside.all(axis=1) | ~fin.any(axis=1)
@@ -296,7 +297,7 @@ def fetch(deployment_dir: Path, spec: OceanSourceSpec, cache_dir: Path,
         if path is not None:
             reader = open_reader(path, spec.kind)
             cov = reader.coverage()
-            record.update(cache_file=str(path.resolve()), sha256=_sha256(path), variables=reader.attrs["variables"],
+            record.update(cache_file=str(path.resolve()), sha256=io.sha256_file(path), variables=reader.attrs["variables"],
                           kind=reader.attrs["kind"], synthetic=record["synthetic"] or reader.synthetic,
                           time_coverage=[str(cov.time_start), str(cov.time_end)],
                           box={"lat_min_deg": cov.lat_min_deg, "lat_max_deg": cov.lat_max_deg,

@@ -1,0 +1,52 @@
+"""Reports of a replayed deployment: the paper's Tables 1-3 (CSV, Markdown, LaTeX) and figures."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+
+from pipeline.errors import ReplayError
+from pipeline.io import read_table
+from pipeline.log import get_logger
+from pipeline.reports.tables import tables, write_tables
+
+log = get_logger(__name__)
+
+__all__ = ["report", "tables"]
+
+
+def report(deployment_dir: Path) -> list[Path]:
+    """Tables and figures of every replayed mission of a deployment.
+
+    Reads ``DIR/<dep>/replay/<mission>.parquet`` (+ ``.tracks.parquet``), writes
+    ``DIR/<dep>/reports/tables.{csv,md,tex}`` and ``reports/figures/*.png`` (with the UKF
+    figures of :mod:`pipeline.reports.ukf_figures` when that module is present).
+
+    Returns
+    -------
+    list of Path
+        The files written.
+    """
+    from pipeline.reports.figures import figures  # matplotlib only when figures are made
+
+    deployment_dir = Path(deployment_dir)
+    replay_dir = deployment_dir / "replay"
+    files = sorted(p for p in replay_dir.glob("*.parquet") if not p.name.endswith(".tracks.parquet"))
+    if not files:
+        raise ReplayError(f"{replay_dir}: no replay/<mission>.parquet files; run the replay stage first "
+                          f"(python -m pipeline replay {deployment_dir})")
+    replay_df = pd.concat([read_table(p) for p in files], ignore_index=True)
+    tracks = {p.name[: -len(".tracks.parquet")]: read_table(p) for p in replay_dir.glob("*.tracks.parquet")}
+    sources = ", ".join(sorted({f"{s}{' (synthetic)' if syn else ''}" for s, syn in
+                                zip(replay_df["ocean_source"], replay_df["ocean_synthetic"]) if s})) or "none"
+    out_dir = deployment_dir / "reports"
+    paths = write_tables(tables(replay_df), out_dir, sources)
+    paths += figures(replay_df, tracks, out_dir / "figures")
+    try:
+        from pipeline.reports.ukf_figures import ukf_figures
+    except ImportError:
+        log.warning("pipeline.reports.ukf_figures not available: UKF figures skipped")
+    else:
+        paths += list(ukf_figures(out_dir / "figures"))
+    return paths

@@ -149,6 +149,20 @@ def test_synthetic_source_generates_a_labelled_roms_file(deployment, tmp_path, w
     assert not fetch(dep, spec, tmp_path / "cache").fetched
 
 
+def test_a_bogus_far_waypoint_stays_out_of_the_synthetic_box(tmp_path, water):
+    # Real data has goal waypoints at (0, 0), thousands of km from the glider (modena-2016-252-5).
+    spec = OceanSourceSpec(name="synth", location="synthetic", synthetic={"field": "uniform", "resolution_m": 1500})
+    dep = tmp_path / "dep4"
+    a, b = water
+    seg = _segments("m4", [(T0, 2.0, a, b), (T0 + pd.Timedelta(hours=2), 2.0, b, a)])
+    seg.loc[1, ["wpt_lat_deg", "wpt_lon_deg"]] = 0.0
+    io.write_table(seg, dep / "missions" / "m4" / "segments.parquet", SEGMENTS.schema)
+    res = fetch(dep, spec, tmp_path / "cache")
+    assert not res.not_covered
+    cov = open_fetched(dep, "m4").coverage()
+    assert cov.lat_max_deg - cov.lat_min_deg < 1.0 and cov.lon_max_deg - cov.lon_min_deg < 1.0
+
+
 def test_mission_without_any_covered_segment(tmp_path):
     dep = tmp_path / "dep3"
     io.write_table(_segments("m2", [(pd.Timestamp("2020-01-01", tz="UTC"), 1.0, (28.9, -89.2), (28.91, -89.2))]),

@@ -1,0 +1,303 @@
+"""The replay stage: both aiming algorithms on every segment of a mission.
+
+Reads ``DIR/<dep>/missions/<mission>/segments.parquet`` (ingest) and the mission's ocean source
+(``pipeline.ocean.open_fetched``, or the reader passed in), writes
+``DIR/<dep>/replay/<mission>.parquet`` (schema REPLAY, one row per segment, never dropped:
+problems are ``flags``) and ``DIR/<dep>/replay/<mission>.tracks.parquet`` (schema TRACKS, the
+flight towards A_ocean every ``TRACK_EVERY_S`` seconds).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Collection
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from pipeline import geo
+from pipeline.config import ReplayParams
+from pipeline.errors import ReplayError
+from pipeline.io import read_table, write_table
+from pipeline.log import get_logger
+from pipeline.ocean.base import OceanReader
+from pipeline.replay.aiming import aim_glider, aim_ocean, flight_time_s
+from pipeline.replay.flight import fly
+from pipeline.schema import REPLAY, SEGMENTS, SETTINGS, TRACKS, empty_frame
+
+log = get_logger(__name__)
+
+#: spacing of the samples kept in the TRACKS table (s)
+TRACK_EVERY_S = 60.0
+
+#: a waypoint farther than this flight time at speed U (s) is not aimed at by the ocean model
+#: (flag wpt_out_of_reach): segments last hours, so it is a bogus or far-off goal
+MAX_FLIGHT_S = 86400.0
+
+#: flags a replay row may carry (docs/statistics.md explains them)
+FLAGS = ("no_waypoint", "no_start_fix", "no_end_fix", "wpt_out_of_reach", "no_current_estimate",
+         "no_onboard_solution", "not_converged", "outside_ocean", "pred_glider_outside_ocean")
+
+
+def mission_ids(deployment_dir: Path) -> list[str]:
+    """Missions with a segments partition under ``deployment_dir/missions`` (sorted)."""
+    root = Path(deployment_dir) / "missions"
+    return sorted(p.parent.name for p in root.glob("*/segments.parquet") if p.parent.name != "_unassigned")
+
+
+def current_correction(deployment_dir: Path, params: ReplayParams) -> bool:
+    """``params.current_correction``, else the mission files' ``u_use_current_correction``
+    (settings.parquet; on when unknown; when files disagree, on unless every value is 0)."""
+    if params.current_correction is not None:
+        return bool(params.current_correction)
+    path = Path(deployment_dir) / SETTINGS.path
+    if not path.exists():
+        return True
+    settings = read_table(path)
+    values = settings.loc[settings["name"] == "u_use_current_correction", "value"].dropna()
+    if values.empty:
+        return True
+    if values.nunique() > 1:
+        log.warning("%s: u_use_current_correction differs between mission files (%s); using on unless all are 0",
+                    path, sorted(values.unique()))
+    return bool((values != 0).any())
+
+
+def _ocean_for(deployment_dir: Path, mission: str, ocean: OceanReader | None) -> OceanReader:
+    if ocean is not None:
+        return ocean
+    try:
+        from pipeline.ocean.fetch import open_fetched
+    except ImportError as exc:
+        raise ReplayError(f"{deployment_dir}: no ocean reader given and pipeline.ocean.open_fetched is not "
+                          "available; pass ocean= or run the fetch stage") from exc
+    return open_fetched(Path(deployment_dir), mission)
+
+
+def _flight_settings(seg: pd.DataFrame, params: ReplayParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per-segment speed U (m/s), pitch (deg) and yo depth (m) the replay uses."""
+    n = len(seg)
+    speed = np.full(n, params.speed_mps)
+    if params.use_measured_speed:
+        measured = seg["speed_mps"].to_numpy(float)
+        speed = np.where(np.isfinite(measured) & (measured > 0), measured, speed)
+    pitch = np.full(n, params.pitch_deg)
+    if params.use_measured_pitch:
+        both = np.abs(seg[["pitch_dive_deg", "pitch_climb_deg"]].to_numpy(float)).reshape(n, 2)
+        count = np.isfinite(both).sum(axis=1)
+        measured = np.where(count > 0, np.nansum(both, axis=1) / np.maximum(count, 1), np.nan)
+        pitch = np.where(np.isfinite(measured) & (measured > 0) & (measured < 90), measured, pitch)
+    depth = np.full(n, params.default_max_depth_m)
+    if params.use_measured_depth:
+        measured = seg["max_depth_m"].to_numpy(float)
+        depth = np.where(np.isfinite(measured) & (measured > 0), measured, depth)
+    return speed, pitch, depth
+
+
+def _flags(columns: dict[str, np.ndarray]) -> np.ndarray:
+    """';'-joined flag names per row from boolean columns keyed by flag name."""
+    n = len(next(iter(columns.values())))
+    out = np.full(n, "", dtype=object)
+    for name in FLAGS:
+        hit = columns[name]
+        out[hit] = np.where(out[hit] == "", name, out[hit] + ";" + name)
+    return out
+
+
+def _aimable(seg: pd.DataFrame, speed_mps: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per segment: L known (with its time), W known, W within MAX_FLIGHT_S at ``speed_mps``."""
+    t0 = seg["start_time_utc"].to_numpy("datetime64[ns]")
+    have_l = np.isfinite(seg["start_lat_deg"].to_numpy(float)) & np.isfinite(seg["start_lon_deg"].to_numpy(float))
+    have_w = np.isfinite(seg["wpt_lat_deg"].to_numpy(float)) & np.isfinite(seg["wpt_lon_deg"].to_numpy(float))
+    reach = np.abs(seg["range_wpt_m"].to_numpy(float)) <= MAX_FLIGHT_S * speed_mps
+    return have_l & ~np.isnat(t0), have_w, reach
+
+
+def replay_segments(seg: pd.DataFrame, ocean: OceanReader | None, params: ReplayParams, correction: bool
+                    ) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Replay the segments of one mission.
+
+    Parameters
+    ----------
+    seg : pandas.DataFrame
+        Rows of schema SEGMENTS.
+    ocean : OceanReader or None
+        Currents for A_ocean and the predictions (None only when no segment can be aimed).
+    params : ReplayParams
+    correction : bool
+        Whether the on-board aim used the current (u_use_current_correction).
+
+    Returns
+    -------
+    (replay, tracks) : tuple of pandas.DataFrame
+        Rows of schemas REPLAY and TRACKS.
+    """
+    n = len(seg)
+    speed, pitch, depth = _flight_settings(seg, params)
+    la, lo = seg["start_lat_deg"].to_numpy(float), seg["start_lon_deg"].to_numpy(float)
+    wa, wo = seg["wpt_lat_deg"].to_numpy(float), seg["wpt_lon_deg"].to_numpy(float)
+    fa, fo = seg["end_lat_deg"].to_numpy(float), seg["end_lon_deg"].to_numpy(float)
+    vx, vy = seg["water_vx_mps"].to_numpy(float), seg["water_vy_mps"].to_numpy(float)
+    t0 = seg["start_time_utc"].to_numpy("datetime64[ns]")
+    have_l, have_w, reach = _aimable(seg, speed)
+    have_f = np.isfinite(fa) & np.isfinite(fo)
+    use = have_l & have_w & reach
+
+    gl_lat, gl_lon = np.full(n, np.nan), np.full(n, np.nan)
+    gl_lat[use], gl_lon[use] = aim_glider(la[use], lo[use], wa[use], wo[use], vx[use], vy[use],
+                                          speed_mps=speed[use], form=params.onboard_form, correction=correction)
+    aim = aim_ocean(np.where(use, la, np.nan), lo, wa, wo, t0, ocean, params, depth, speed_mps=speed,
+                    pitch_deg=pitch)
+    nan = np.full(n, np.nan)
+    r_g, b_g, r_o, b_o, b_w = nan.copy(), nan.copy(), nan.copy(), nan.copy(), nan.copy()
+    r_g[use], b_g[use] = geo.inverse(la[use], lo[use], gl_lat[use], gl_lon[use])
+    r_o[use], b_o[use] = geo.inverse(la[use], lo[use], aim.lat_deg[use], aim.lon_deg[use])
+    b_w[use] = geo.inverse(la[use], lo[use], wa[use], wo[use])[1]
+    actual = nan.copy()
+    both = have_w & have_f
+    actual[both] = geo.inverse(fa[both], fo[both], wa[both], wo[both])[0]
+
+    # predicted surfacing towards A_glider, and the A_ocean track, in one flight
+    fg = np.nonzero(use & np.isfinite(gl_lat))[0]
+    fo = np.nonzero(use & np.isfinite(aim.lat_deg))[0]
+    both_idx = np.concatenate([fg, fo])
+    pg_lat, pg_lon, pg_miss = nan.copy(), nan.copy(), nan.copy()
+    pg_outside = np.zeros(n, dtype=bool)
+    tracks = empty_frame(TRACKS)
+    if both_idx.size:
+        dur = np.concatenate([flight_time_s(r_g[fg], params, depth[fg], pitch[fg], speed[fg]), aim.flight_time_s[fo]])
+        flight = fly(la[both_idx], lo[both_idx], np.concatenate([b_g[fg], b_o[fo]]), dur, t0[both_idx], ocean,
+                     speed_mps=speed[both_idx], pitch_deg=pitch[both_idx], max_depth_m=depth[both_idx],
+                     time_step_s=params.time_step_s, track=True)
+        m = fg.size
+        pg_lat[fg], pg_lon[fg] = flight.end_lat_deg[:m], flight.end_lon_deg[:m]
+        pg_miss[fg] = geo.inverse(pg_lat[fg], pg_lon[fg], wa[fg], wo[fg])[0]
+        pg_outside[fg] = ~flight.inside[:m]
+        if fo.size:
+            tracks = _tracks(seg.iloc[fo], flight, m, params.time_step_s)
+
+    heading = seg["heading_deg"].to_numpy(float)
+    out = seg[SEGMENTS.names].copy()
+    extra = {
+        "aim_glider_lat_deg": gl_lat, "aim_glider_lon_deg": gl_lon,
+        "aim_ocean_lat_deg": aim.lat_deg, "aim_ocean_lon_deg": aim.lon_deg,
+        "range_glider_m": r_g, "bearing_glider_deg": b_g, "range_ocean_m": r_o, "bearing_ocean_deg": b_o,
+        "bearing_wpt_deg": b_w,
+        "pred_glider_lat_deg": pg_lat, "pred_glider_lon_deg": pg_lon,
+        "pred_ocean_lat_deg": aim.pred_lat_deg, "pred_ocean_lon_deg": aim.pred_lon_deg,
+        "pred_glider_miss_m": pg_miss, "ocean_miss_m": aim.miss_m,
+        "ocean_iterations": aim.iterations.astype(np.int32), "flight_time_ocean_s": aim.flight_time_s,
+        "actual_error_m": actual,
+        "heading_offset_deg": np.where(np.isfinite(heading), geo.wrap180(b_g - heading), np.nan),
+        "speed_used_mps": speed, "pitch_used_deg": pitch, "max_depth_used_m": depth,
+        "current_correction": np.full(n, bool(correction)),
+        **_ukf_columns(r_o, b_o, depth, pitch, speed, params),
+        "ocean_source": np.full(n, "" if ocean is None else str(getattr(ocean, "name", type(ocean).__name__)),
+                                dtype=object),
+        "ocean_synthetic": np.full(n, bool(getattr(ocean, "synthetic", False))),
+        "flags": _flags({
+            "no_waypoint": ~have_w, "no_start_fix": ~have_l, "no_end_fix": ~have_f,
+            "wpt_out_of_reach": have_l & have_w & ~reach,
+            "no_current_estimate": correction & ~(np.isfinite(vx) & np.isfinite(vy)),
+            "no_onboard_solution": use & ~np.isfinite(gl_lat),
+            "not_converged": use & ~aim.converged, "outside_ocean": use & ~aim.inside,
+            "pred_glider_outside_ocean": pg_outside,
+        }) if n else np.zeros(0, dtype=object),
+    }
+    for name, values in extra.items():
+        out[name] = values
+    return out[REPLAY.names].reset_index(drop=True), tracks
+
+
+def _tracks(seg: pd.DataFrame, flight, m: int, time_step_s: float) -> pd.DataFrame:
+    """TRACKS rows of the A_ocean flights (rows m: of ``flight``), every TRACK_EVERY_S and the end."""
+    every = max(int(round(TRACK_EVERY_S / time_step_s)), 1)
+    t = flight.time_utc[m:]
+    valid = ~np.isnat(t)
+    last = valid.sum(axis=1) - 1
+    keep = valid & ((np.arange(t.shape[1])[None, :] % every == 0) | (np.arange(t.shape[1])[None, :] == last[:, None]))
+    rows, cols = np.nonzero(keep)
+    return pd.DataFrame({
+        "deployment": seg["deployment"].to_numpy(object)[rows], "mission": seg["mission"].to_numpy(object)[rows],
+        "segment_id": seg["segment_id"].to_numpy(np.int32)[rows], "time_utc": pd.to_datetime(t[rows, cols], utc=True),
+        "lat_deg": flight.lat_deg[m:][rows, cols], "lon_deg": flight.lon_deg[m:][rows, cols],
+        "depth_m": flight.depth_m[m:][rows, cols], "u_east_mps": flight.u_east_mps[m:][rows, cols],
+        "v_north_mps": flight.v_north_mps[m:][rows, cols],
+    })
+
+
+def _ukf_columns(length_m, heading_deg, depth_m, pitch_deg, speed_mps, params: ReplayParams) -> dict[str, np.ndarray]:
+    """UKF 3-sigma bounds per segment (pipeline.replay.ukf.segment_ellipses) for the flight
+    towards A_ocean: through-water length ``length_m`` along ``heading_deg``; the ellipse's
+    orientation is turned from track-relative to clockwise from true north, [0, 180)."""
+    names = ("ukf_semi_major_m", "ukf_semi_minor_m", "ukf_orientation_deg", "ukf_area_m2", "ukf_vertical_m")
+    n = len(length_m)
+    out = {k: np.full(n, np.nan) for k in names}
+    try:
+        from pipeline.replay.ukf import segment_ellipses
+    except ImportError:
+        log.warning("pipeline.replay.ukf.segment_ellipses not available: UKF columns left NaN")
+        return out
+    ok = np.isfinite(length_m)
+    if ok.any():
+        e = segment_ellipses(length_m[ok], depth_m[ok], pitch_deg=pitch_deg[ok], speed_mps=speed_mps[ok],
+                             noise=params.ukf)
+        for k, src in zip(names, ("semi_major_m", "semi_minor_m", "orientation_deg", "area_m2", "vertical_m")):
+            out[k][ok] = np.asarray(e[src], float)
+        out["ukf_orientation_deg"][ok] = np.mod(out["ukf_orientation_deg"][ok] + heading_deg[ok], 180.0)
+    return out
+
+
+def replay(deployment_dir: Path, params: ReplayParams = ReplayParams(), missions: Collection[str] | None = None,
+           ocean: OceanReader | None = None) -> list[Path]:
+    """Replay every (or the given) mission of a deployment.
+
+    Parameters
+    ----------
+    deployment_dir : Path
+        ``DIR/<deployment>`` as written by ingest.
+    params : ReplayParams
+    missions : collection of str, optional
+        Mission ids; default all with a segments partition.
+    ocean : OceanReader, optional
+        Currents; default ``pipeline.ocean.open_fetched(deployment_dir, mission)``.
+
+    Returns
+    -------
+    list of Path
+        The ``replay/<mission>.parquet`` and ``replay/<mission>.tracks.parquet`` files written.
+    """
+    deployment_dir = Path(deployment_dir)
+    available = mission_ids(deployment_dir)
+    if not available:
+        raise ReplayError(f"{deployment_dir / 'missions'}: no <mission>/segments.parquet found; "
+                          f"run the ingest stage first (python -m pipeline ingest ...)")
+    wanted = available if missions is None else list(missions)
+    unknown = sorted(set(wanted) - set(available))
+    if unknown:
+        raise ReplayError(f"{deployment_dir / 'missions'}: no segments.parquet for mission(s) {', '.join(unknown)} "
+                          f"(available: {', '.join(available) or 'none'}); run the ingest stage first")
+    correction = current_correction(deployment_dir, params)
+    written: list[Path] = []
+    for mission in wanted:
+        seg = read_table(deployment_dir / "missions" / mission / SEGMENTS.path)
+        missing = [c for c in SEGMENTS.names if c not in seg.columns]
+        if missing:
+            raise ReplayError(f"{deployment_dir / 'missions' / mission / SEGMENTS.path}: missing columns {missing}; "
+                              "re-run the ingest stage")
+        seg = seg.sort_values("segment_id")
+        have_l, have_w, reach = _aimable(seg, _flight_settings(seg, params)[0])
+        if not (have_l & have_w & reach).any():  # nothing to aim at: rows (all flagged), no ocean needed
+            rows, tracks = replay_segments(seg, None, params, correction)
+        else:
+            reader = _ocean_for(deployment_dir, mission, ocean)
+            try:
+                rows, tracks = replay_segments(seg, reader, params, correction)
+            finally:
+                if ocean is None and hasattr(reader, "close"):
+                    reader.close()
+        out_dir = deployment_dir / "replay"
+        written.append(write_table(rows, out_dir / f"{mission}.parquet", REPLAY.schema))
+        written.append(write_table(tracks, out_dir / f"{mission}.tracks.parquet", TRACKS.schema))
+        log.info("replay %s: %d segments, %d flagged", mission, len(rows), int((rows["flags"] != "").sum()))
+    return written

@@ -1,0 +1,216 @@
+"""The paper's Tables 1-3 and the headline surfacing error, from the replay rows.
+
+Range difference = range(L, X) - range(L, Y) (m, signed); bearing difference =
+bearing(L, X) - bearing(L, Y) wrapped to [-180, 180) (deg). See ``docs/statistics.md``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from pipeline import geo
+from pipeline.io import atomic_path
+
+#: table -> (X, Y, title): X and Y name the replay columns range_<x>_m / bearing_<x>_deg
+TABLES: dict[str, tuple[str, str, str]] = {
+    "table1": ("ocean", "glider", "Table 1: L to A_ocean against L to A_glider"),
+    "table2": ("glider", "wpt", "Table 2: L to A_glider against L to W"),
+    "table3": ("ocean", "wpt", "Table 3: L to A_ocean against L to W"),
+}
+SURFACING = "surfacing_error"
+#: replayed on-board bearing minus the glider's measured heading on the dive
+HEADING = "heading_offset"
+STATISTICS = ("median", "min", "max", "mean", "std")
+
+#: flags that exclude a row from a comparison involving each quantity, in reporting order
+_EXCLUDE: dict[str, tuple[str, ...]] = {
+    "wpt": ("no_start_fix", "no_waypoint", "wpt_out_of_reach"),
+    "glider": ("no_start_fix", "no_waypoint", "wpt_out_of_reach", "no_current_estimate", "no_onboard_solution"),
+    "ocean": ("no_start_fix", "no_waypoint", "wpt_out_of_reach", "outside_ocean", "not_converged"),
+    SURFACING: ("no_waypoint", "no_end_fix", "wpt_out_of_reach"),
+    HEADING: ("no_start_fix", "no_waypoint", "wpt_out_of_reach", "no_current_estimate", "no_onboard_solution"),
+}
+#: a row left out for several reasons counts under the first of them in this order
+_PRIORITY = ("no_start_fix", "no_waypoint", "no_end_fix", "wpt_out_of_reach", "outside_ocean", "not_converged",
+             "no_current_estimate", "no_onboard_solution")
+COLUMNS = ["scope", "table", "statistic", "range_m", "bearing_deg"]
+
+
+def differences(replay_df: pd.DataFrame, table: str) -> tuple[np.ndarray, np.ndarray]:
+    """Signed range (m) and wrapped bearing (deg) differences X - Y of ``table`` for every row."""
+    x, y, _ = TABLES[table]
+    rng = replay_df[f"range_{x}_m"].to_numpy(float) - replay_df[f"range_{y}_m"].to_numpy(float)
+    brg = geo.wrap180(replay_df[f"bearing_{x}_deg"].to_numpy(float) - replay_df[f"bearing_{y}_deg"].to_numpy(float))
+    return rng, brg
+
+
+def exclusions(replay_df: pd.DataFrame, quantities: tuple[str, ...]) -> pd.Series:
+    """Why each row is left out of a comparison of ``quantities`` ('' = included): the first
+    excluding flag, else ``not_finite`` when a value is missing."""
+    flags = replay_df["flags"].fillna("").str.split(";")
+    order = [f for f in _PRIORITY if any(f in _EXCLUDE[q] for q in quantities)]
+    reason = flags.map(lambda fs: next((f for f in order if f in fs), ""))
+    return reason.astype(object)
+
+
+def _stats(values: np.ndarray) -> dict[str, float]:
+    v = values[np.isfinite(values)]
+    if v.size == 0:
+        return dict.fromkeys(STATISTICS, np.nan)
+    return {"median": float(np.median(v)), "min": float(v.min()), "max": float(v.max()),
+            "mean": float(v.mean()), "std": float(v.std(ddof=1)) if v.size > 1 else np.nan}
+
+
+def _scope_rows(scope: str, df: pd.DataFrame) -> list[dict]:
+    rows = []
+
+    def add(table, statistic, range_m, bearing_deg):
+        rows.append(dict(scope=scope, table=table, statistic=statistic, range_m=range_m, bearing_deg=bearing_deg))
+
+    for table, (x, y, _) in TABLES.items():
+        rng, brg = differences(df, table)
+        reason = exclusions(df, (x, y)).to_numpy(object)
+        reason = np.where((reason == "") & ~(np.isfinite(rng) & np.isfinite(brg)), "not_finite", reason)
+        keep = reason == ""
+        sr, sb = _stats(rng[keep]), _stats(brg[keep])
+        for s in STATISTICS:
+            add(table, s, sr[s], sb[s])
+        add(table, "n", float(keep.sum()), float(keep.sum()))
+        for why, count in pd.Series(reason[~keep]).value_counts().sort_index().items():
+            add(table, f"excluded_{why}", float(count), float(count))
+    err = df["actual_error_m"].to_numpy(float)
+    length_km = df["range_wpt_m"].to_numpy(float) / 1000.0
+    reason = exclusions(df, (SURFACING,)).to_numpy(object)
+    reason = np.where((reason == "") & ~np.isfinite(err), "not_finite", reason)
+    keep = reason == ""
+    per_km = np.where(length_km > 0, err / np.where(length_km > 0, length_km, 1.0), np.nan)
+    se, sk = _stats(err[keep]), _stats(per_km[keep])
+    for s in STATISTICS:
+        add(SURFACING, s, se[s], np.nan)
+        add(SURFACING, f"{s}_per_km", sk[s], np.nan)
+    add(SURFACING, "n", float(keep.sum()), np.nan)
+    for why, count in pd.Series(reason[~keep]).value_counts().sort_index().items():
+        add(SURFACING, f"excluded_{why}", float(count), np.nan)
+    add(SURFACING, "n_segments", float(len(df)), np.nan)
+    offset = df["heading_offset_deg"].to_numpy(float)
+    reason = exclusions(df, (HEADING,)).to_numpy(object)
+    reason = np.where((reason == "") & ~np.isfinite(offset), "no_heading", reason)
+    keep = reason == ""
+    sh = _stats(offset[keep])
+    for s in STATISTICS:
+        add(HEADING, s, np.nan, sh[s])
+    add(HEADING, "n", np.nan, float(keep.sum()))
+    for why, count in pd.Series(reason[~keep]).value_counts().sort_index().items():
+        add(HEADING, f"excluded_{why}", np.nan, float(count))
+    return rows
+
+
+def tables(replay_df: pd.DataFrame) -> pd.DataFrame:
+    """Statistics of Tables 1-3 and the surfacing error, per mission and for the deployment.
+
+    Parameters
+    ----------
+    replay_df : pandas.DataFrame
+        Rows of schema REPLAY (one or more missions).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns ``scope`` ("deployment" or the mission id), ``table`` (table1, table2, table3,
+        surfacing_error, heading_offset), ``statistic`` (median, min, max, mean, std, n,
+        excluded_<reason>; for the surfacing error also <stat>_per_km and n_segments),
+        ``range_m`` (m; m per km for *_per_km; a count for n / excluded_*; NaN for the heading
+        offset), ``bearing_deg`` (deg; a count for n / excluded_*; NaN for the surfacing error).
+    """
+    rows = _scope_rows("deployment", replay_df)
+    for mission, df in replay_df.groupby("mission", sort=True):
+        rows += _scope_rows(str(mission), df)
+    return pd.DataFrame(rows, columns=COLUMNS)
+
+
+def _fmt(x: float, digits: int) -> str:
+    return "" if not np.isfinite(x) else (f"{x:.0f}" if float(x).is_integer() and abs(x) >= 1000 else f"{x:.{digits}f}")
+
+
+def _grid(stats: pd.DataFrame, scope: str) -> tuple[list[str], list[list[str]]]:
+    """One scope as a header + rows grid: statistics down, each table's range and bearing across."""
+    s = stats[stats["scope"] == scope]
+    header = ["statistic"]
+    for t in TABLES:
+        header += [f"{t} range (m)", f"{t} bearing (deg)"]
+    header += ["surfacing error (m)", "per km (m/km)", "heading offset (deg)"]
+    names = list(STATISTICS) + ["n"] + sorted({x for x in s["statistic"] if x.startswith("excluded_")})
+    body = []
+    for name in names:
+        row = [name]
+        for t in TABLES:
+            hit = s[(s["table"] == t) & (s["statistic"] == name)]
+            digits = 0 if name == "n" or name.startswith("excluded_") else 2
+            row += [_fmt(hit["range_m"].iloc[0], digits) if len(hit) else "",
+                    _fmt(hit["bearing_deg"].iloc[0], digits) if len(hit) else ""]
+        hit = s[(s["table"] == SURFACING) & (s["statistic"] == name)]
+        per = s[(s["table"] == SURFACING) & (s["statistic"] == f"{name}_per_km")]
+        digits = 0 if name == "n" or name.startswith("excluded_") else 1
+        head = s[(s["table"] == HEADING) & (s["statistic"] == name)]
+        row += [_fmt(hit["range_m"].iloc[0], digits) if len(hit) else "",
+                _fmt(per["range_m"].iloc[0], digits) if len(per) else "",
+                _fmt(head["bearing_deg"].iloc[0], digits) if len(head) else ""]
+        body.append(row)
+    return header, body
+
+
+def _scopes(stats: pd.DataFrame) -> list[str]:
+    return ["deployment"] + sorted(set(stats["scope"]) - {"deployment"})
+
+
+def _n_segments(stats: pd.DataFrame, scope: str) -> int:
+    hit = stats[(stats["scope"] == scope) & (stats["statistic"] == "n_segments")]
+    return int(hit["range_m"].iloc[0]) if len(hit) else 0
+
+
+def to_markdown(stats: pd.DataFrame, sources: str) -> str:
+    """The statistics as Markdown: one table per scope."""
+    out = ["# Aiming replay: Tables 1-3", "",
+           "Range difference = range(L, X) - range(L, Y) (m); bearing difference wrapped to [-180, 180) deg.",
+           "; ".join(f"{k}: {v[2].split(': ')[1]}" for k, v in TABLES.items()) + ".",
+           f"Surfacing error = |first fix after surfacing - W|. Ocean source: {sources}.", ""]
+    for scope in _scopes(stats):
+        header, body = _grid(stats, scope)
+        out += [f"## {scope} ({_n_segments(stats, scope)} segments)", "",
+                "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+        out += ["| " + " | ".join(r) + " |" for r in body]
+        out.append("")
+    return "\n".join(out)
+
+
+def _tex_escape(s: str) -> str:
+    return s.replace("\\", r"\textbackslash{}").replace("_", r"\_").replace("%", r"\%").replace("&", r"\&")
+
+
+def to_latex(stats: pd.DataFrame) -> str:
+    """The statistics as LaTeX tabulars (booktabs), one per scope."""
+    out = ["% generated by pipeline.reports.tables; needs \\usepackage{booktabs}"]
+    for scope in _scopes(stats):
+        header, body = _grid(stats, scope)
+        out += [r"\begin{table}[ht]\centering\small",
+                rf"\caption{{{_tex_escape(scope)} ({_n_segments(stats, scope)} segments)}}",
+                r"\begin{tabular}{l" + "r" * (len(header) - 1) + "}", r"\toprule",
+                " & ".join(_tex_escape(h) for h in header) + r" \\", r"\midrule"]
+        out += [" & ".join(_tex_escape(c) for c in r) + r" \\" for r in body]
+        out += [r"\bottomrule", r"\end{tabular}", r"\end{table}", ""]
+    return "\n".join(out)
+
+
+def write_tables(stats: pd.DataFrame, out_dir: Path, sources: str) -> list[Path]:
+    """Write ``tables.csv``, ``tables.md`` and ``tables.tex`` into ``out_dir`` atomically."""
+    out_dir = Path(out_dir)
+    paths = []
+    for name, text in (("tables.csv", stats.to_csv(index=False)), ("tables.md", to_markdown(stats, sources)),
+                       ("tables.tex", to_latex(stats))):
+        with atomic_path(out_dir / name) as tmp:
+            tmp.write_text(text)
+        paths.append(out_dir / name)
+    return paths
