@@ -1,0 +1,32 @@
+"""``verify OUT``: `rerun rrd verify` / `rerun mcap check --full` on every replay file."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from pipeline.errors import PipelineError
+from pipeline.export import replay_files, verify
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "verify", help="check every replay .rrd and .mcap with the Rerun CLI",
+        description="Reads every replays/*.rrd and replays/*.mcap under OUT (or the files given) and runs "
+                    "`rerun rrd verify` / `rerun mcap check --full` on each; writes nothing. "
+                    "Exit status 1 when a file fails.")
+    p.add_argument("paths", type=Path, nargs="+", metavar="OUT", help="output dir, deployment dir or replay files")
+    p.set_defaults(func=_run)
+
+
+def _run(args: argparse.Namespace) -> int:
+    files = [f for p in args.paths for f in ([p] if p.is_file() else replay_files(p))]
+    if not files:
+        raise PipelineError(f"no replays/*.rrd or *.mcap under {', '.join(map(str, args.paths))}; "
+                            "run `python -m pipeline export DIR/DEPLOYMENT` first")
+    problems = verify(files)
+    for msg in problems:
+        print(msg, file=sys.stderr)
+    print(f"{len(files) - len(problems)} of {len(files)} replay files passed")
+    return 1 if problems else 0
