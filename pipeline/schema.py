@@ -221,7 +221,70 @@ TRACKS = Table(
     ),
 )
 
-TABLES: tuple[Table, ...] = (SURFACINGS, SEGMENTS, REJECTS, SENSORS, WAYPOINTS, SETTINGS, REPLAY, TRACKS)
+TRUTH = Table(
+    "truth", "truth.parquet",
+    "Simulator ground truth, one row per surfacing of a virtual glider (synthetic).",
+    (
+        Col("glider", STR, "", "glider name"),
+        Col("mission", STR, "", "mission id <glider>-<year>-<yday>-<n>"),
+        Col("aim_method", STR, "", "glider (on-board aiming) | ocean (aiming with the ocean model)"),
+        Col("model_error_mps", F64, "m/s", "RMS per component of truth - model"),
+        Col("surfacing_id", I32, "", "0-based surfacing index in the mission (0: the start)"),
+        Col("because", STR, "", "why it surfaced: start | waypoint (DR reached the aim point) | max_dive_time"),
+        Col("arrive_time_utc", UTC, "UTC", "arrival at the surface (mission start for surfacing 0)"),
+        Col("true_lat_deg", F64, "deg", "true position on arrival, latitude"),
+        Col("true_lon_deg", F64, "deg", "true position on arrival, longitude"),
+        Col("dr_lat_deg", F64, "deg", "dead-reckoned position on arrival (the previous aim point unless cut short), latitude; NaN at 0"),
+        Col("dr_lon_deg", F64, "deg", "dead-reckoned position on arrival, longitude"),
+        Col("fix_time_utc", UTC, "UTC", "time of the GPS fix the dialog prints (L)"),
+        Col("fix_lat_deg", F64, "deg", "GPS fix L (noise, DDMM.MMM resolution), latitude"),
+        Col("fix_lon_deg", F64, "deg", "GPS fix L, longitude"),
+        Col("true_fix_lat_deg", F64, "deg", "true position at the fix time, latitude"),
+        Col("true_fix_lon_deg", F64, "deg", "true position at the fix time, longitude"),
+        Col("dive_time_utc", UTC, "UTC", "start of the next dive (after the surface drift)"),
+        Col("true_dive_lat_deg", F64, "deg", "true position at the dive, latitude"),
+        Col("true_dive_lon_deg", F64, "deg", "true position at the dive, longitude"),
+        Col("water_vx_mps", F64, "m/s", "published current estimate east (fix - DR) / time underwater; 0 at 0"),
+        Col("water_vy_mps", F64, "m/s", "published current estimate north"),
+        Col("prev_wpt_lat_deg", F64, "deg", "waypoint the previous dive aimed for, latitude (NaN at 0)"),
+        Col("prev_wpt_lon_deg", F64, "deg", "waypoint the previous dive aimed for, longitude"),
+        Col("segment_length_m", F64, "m", "|W - L| of the previous dive (NaN at 0)"),
+        Col("surfacing_error_m", F64, "m", "|true arrival - W| of the previous dive (NaN at 0)"),
+        Col("wpt_lat_deg", F64, "deg", "goal waypoint W of the next dive, latitude"),
+        Col("wpt_lon_deg", F64, "deg", "goal waypoint W of the next dive, longitude"),
+        Col("aim_glider_lat_deg", F64, "deg", "on-board aim point A_glider from L, latitude"),
+        Col("aim_glider_lon_deg", F64, "deg", "on-board aim point A_glider from L, longitude"),
+        Col("aim_ocean_lat_deg", F64, "deg", "ocean-model aim point (ocean-aiming gliders; NaN otherwise), latitude"),
+        Col("aim_ocean_lon_deg", F64, "deg", "ocean-model aim point, longitude"),
+        Col("aim_lat_deg", F64, "deg", "aim point the glider used, latitude"),
+        Col("aim_lon_deg", F64, "deg", "aim point the glider used, longitude"),
+        Col("heading_deg", F64, "deg", "bearing L -> used aim point, clockwise from north"),
+        Col("dive_duration_s", F64, "s", "time underwater of the next dive, |A - L| / U"),
+        Col("dr_error_east_m", F64, "m", "dead-reckoning error drawn for the next dive, east"),
+        Col("dr_error_north_m", F64, "m", "dead-reckoning error drawn for the next dive, north"),
+        Col("synthetic", BOOL, "", "always true: simulator output"),
+    ),
+)
+
+TWIN = Table(
+    "twin", "twin/summary.csv",
+    "Twin experiment: surfacing-error distribution per model-error level and aiming method (synthetic).",
+    (
+        Col("scenario", STR, "", "scenario name"),
+        Col("model_error_mps", F64, "m/s", "RMS per component of truth - model"),
+        Col("aim_method", STR, "", "glider (on-board aiming) | ocean (ocean-model aiming)"),
+        Col("n_segments", I32, "", "segments scored"),
+        Col("median_m", F64, "m", "median surfacing error |true arrival - W|"),
+        Col("mean_m", F64, "m", "mean surfacing error"),
+        Col("p90_m", F64, "m", "90th percentile of the surfacing error"),
+        Col("median_m_per_km", F64, "m/km", "median of surfacing error / segment length |W - L|"),
+        Col("mean_m_per_km", F64, "m/km", "mean of surfacing error / segment length"),
+        Col("p90_m_per_km", F64, "m/km", "90th percentile of surfacing error / segment length"),
+        Col("median_segment_km", F64, "km", "median segment length |W - L|"),
+    ),
+)
+
+TABLES: tuple[Table, ...] = (SURFACINGS, SEGMENTS, REJECTS, SENSORS, WAYPOINTS, SETTINGS, REPLAY, TRACKS, TRUTH, TWIN)
 
 
 def empty_frame(table: Table):

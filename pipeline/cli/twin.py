@@ -1,0 +1,42 @@
+"""``twin --scenario NAME --model-error 0,0.05,... --out DIR``: the two-glider twin experiment."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from pipeline.errors import ConfigError
+from pipeline.sim import load_scenario, twin
+
+
+def _levels(text: str) -> list[float]:
+    try:
+        return [float(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--model-error wants comma-separated m/s values, got {text!r}") from None
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "twin", help="fly each mission twice (on-board vs ocean-model aiming) for each model-error level",
+        description="Reads catalog/scenarios/NAME.toml (or a TOML path); writes DIR/NAME/twin/summary.csv, "
+                    "summary.md (median, mean, p90 surfacing error in m and per km, per level and aiming), "
+                    "surfacings.parquet (every twin surfacing) and twin.png (error against model error).")
+    p.add_argument("--scenario", required=True, metavar="NAME", help="scenario name or TOML file")
+    p.add_argument("--model-error", type=_levels, default=[0.0, 0.05, 0.1, 0.2, 0.3], metavar="E1,E2,...",
+                   help="model-error RMS levels per component, m/s (default 0,0.05,0.1,0.2,0.3)")
+    p.add_argument("--seed", type=int, default=None, metavar="N", help="noise seed (default: the scenario's seed)")
+    p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output directory")
+    p.set_defaults(func=_run)
+
+
+def _run(args: argparse.Namespace) -> int:
+    if not args.model_error:
+        raise ConfigError("twin: --model-error needs at least one level")
+    sc = load_scenario(args.scenario)
+    res = twin(sc, args.model_error, args.out, sc.seed if args.seed is None else args.seed)
+    cols = ["model_error_mps", "aim_method", "n_segments", "median_m", "mean_m", "p90_m", "median_m_per_km"]
+    print(res.summary[cols].to_string(index=False, float_format=lambda v: f"{v:.3f}"))
+    for path in res.paths:
+        print(path)
+    return 0

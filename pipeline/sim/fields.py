@@ -1,0 +1,111 @@
+"""The simulator's oceans: the model (an analytic field of :mod:`pipeline.ocean.zoo`, shipped as
+native ROMS files) and the truth the virtual gliders fly through (model + model-error field)."""
+
+from __future__ import annotations
+
+from dataclasses import fields as dc_fields
+from pathlib import Path
+
+import numpy as np
+
+from pipeline.errors import ConfigError
+from pipeline.ocean import zoo
+from pipeline.ocean.base import AnalyticField
+from pipeline.ocean.generator import write_roms
+from pipeline.sim.scenario import Scenario
+
+#: scenario ``[ocean] field`` names -> zoo classes
+FIELDS: dict[str, type[AnalyticField]] = {
+    "coastal": zoo.CoastalField, "uniform": zoo.UniformCurrent, "sheared": zoo.ShearedCurrent,
+    "eddy": zoo.RotatingEddy, "tidal": zoo.TidalEllipse,
+}
+#: the model-error field differs from the model's own seed by this offset
+_ERROR_SEED_OFFSET = 7919
+
+
+def _epoch(scenario: Scenario) -> np.datetime64:
+    first = min(m.start_utc for g in scenario.gliders for m in g.missions)
+    return first.astype("datetime64[D]").astype("datetime64[ns]")
+
+
+def model_field(scenario: Scenario) -> AnalyticField:
+    """The scenario's ocean model as an analytic field (``[ocean] field`` + ``options``)."""
+    where = f"{scenario.source} [ocean]"
+    cls = FIELDS.get(scenario.ocean.field)
+    if cls is None:
+        raise ConfigError(f"{where}: unknown field {scenario.ocean.field!r}; use one of {sorted(FIELDS)}")
+    opts = dict(scenario.ocean.options)
+    allowed = {f.name for f in dc_fields(cls)} - {"name", "epoch", "synthetic", "attrs", "fields"}
+    extra = set(opts) - allowed
+    if extra:
+        raise ConfigError(f"{where}: options {sorted(extra)} are not parameters of {cls.__name__}; "
+                          f"allowed: {sorted(allowed)}")
+    if "coast" in opts:
+        pts = opts["coast"]
+        if not (isinstance(pts, list) and len(pts) == 2 and all(isinstance(p, list) and len(p) == 2 for p in pts)):
+            raise ConfigError(f"{where}: options.coast must be [[lat1, lon1], [lat2, lon2]] (land to the right "
+                              f"looking from point 1 to point 2), got {pts!r}")
+        opts["coast"] = zoo.StraightCoast(float(pts[0][0]), float(pts[0][1]), float(pts[1][0]), float(pts[1][1]))
+    for key in ("lat_range", "lon_range"):
+        if key in opts:
+            opts[key] = tuple(float(x) for x in opts[key])
+    if "seed" in allowed:
+        opts.setdefault("seed", scenario.seed)
+    try:
+        return cls(name=f"{scenario.name}-model", epoch=_epoch(scenario), **opts)
+    except TypeError as exc:
+        raise ConfigError(f"{where}: bad options for {cls.__name__}: {exc}") from None
+
+
+def error_field(scenario: Scenario) -> AnalyticField:
+    """The model-error field of ``[model_error]`` (RMS per component, correlation scales)."""
+    e = scenario.model_error
+    lat0 = 0.5 * sum(scenario.lat_range_deg)
+    lon0 = 0.5 * sum(scenario.lon_range_deg)
+    return zoo.CorrelatedError(name=f"{scenario.name}-model-error", epoch=_epoch(scenario), rms_mps=e.rms_mps,
+                               length_scale_m=e.length_scale_km * 1e3, time_scale_s=e.time_scale_h * 3600.0,
+                               seed=scenario.seed + _ERROR_SEED_OFFSET, n_modes=e.n_modes, origin_lat_deg=lat0,
+                               origin_lon_deg=lon0)
+
+
+def truth_field(scenario: Scenario, model: AnalyticField | None = None) -> AnalyticField:
+    """Truth = model + model error (the model itself when the error RMS is 0)."""
+    model = model_field(scenario) if model is None else model
+    if scenario.model_error.rms_mps == 0:
+        return model
+    return zoo.SumField(name=f"{scenario.name}-truth", epoch=model.epoch, fields=(model, error_field(scenario)))
+
+
+def hindcast_times(start_utc: np.datetime64, end_utc: np.datetime64, step_h: float, file_hours: int) -> list[np.ndarray]:
+    """Snapshot times of the model files covering [start, end]: whole files of ``file_hours``
+    hours from midnight UTC, one snapshot every ``step_h`` hours, the next file's first snapshot
+    repeated at the end of each so that files join without a gap."""
+    step = np.timedelta64(int(round(step_h * 3600)), "s").astype("timedelta64[ns]")
+    span = np.timedelta64(file_hours, "h").astype("timedelta64[ns]")
+    day0 = start_utc.astype("datetime64[D]").astype("datetime64[ns]")
+    k0 = int((start_utc - day0) // span)
+    k1 = int((end_utc - day0) // span)
+    out = []
+    for k in range(k0, k1 + 1):
+        t0 = day0 + k * span
+        out.append(np.arange(t0, t0 + span + step, step))
+    return out
+
+
+def write_hindcast(scenario: Scenario, model: AnalyticField, start_utc: np.datetime64, end_utc: np.datetime64,
+                   out_dir: Path) -> list[Path]:
+    """Write the model as native ROMS files ``<scenario>_his_<YYYYMMDDTHH>.nc`` covering
+    [``start_utc``, ``end_utc``] (one file per ``[ocean] file_hours``)."""
+    o = scenario.ocean
+    coast = getattr(model, "coast", None)
+    starts = {str(times[0].astype("datetime64[h]")).replace("-", "").replace(":", ""): times
+              for times in hindcast_times(start_utc, end_utc, o.time_step_h, o.file_hours)}
+    label = (f"synthetic: glider-replay simulator scenario '{scenario.name}' (seed {scenario.seed}), "
+             f"{type(model).__name__} model hindcast; not real ocean-model output")
+    paths = []
+    for stamp, times in sorted(starts.items()):
+        paths.append(write_roms(out_dir / f"{scenario.name}_his_{stamp}.nc", model, lat_range=scenario.lat_range_deg,
+                                lon_range=scenario.lon_range_deg, times=times, n_levels=o.n_levels,
+                                angle_deg=o.angle_deg, resolution_m=o.grid_step_km * 1e3, coast=coast,
+                                synthetic=label))
+    return paths

@@ -1,0 +1,143 @@
+"""The two-glider twin experiment the paper planned for its next sea trial.
+
+For each model-error level the scenario's missions are flown twice from the same start, with the
+same GPS and dead-reckoning draws: once aiming the glider's way (on board, A = W - v T) and once
+aiming with the ocean model; each twin re-aims at every surfacing from its own fix. The truth is
+the model plus the scenario's correlated error field scaled to the level's RMS. The surfacing
+error |true arrival - W| of every segment is summarised per level and method (median, mean and
+90th percentile, in m and per km of segment length |W - L|) and drawn against the model error.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from pipeline.config import UkfNoise
+from pipeline.errors import ConfigError
+from pipeline.io import atomic_path, write_table
+from pipeline.log import get_logger
+from pipeline.schema import TRUTH, TWIN
+from pipeline.sim import fields
+from pipeline.sim.glider import fly_missions, runs_of
+from pipeline.sim.scenario import Scenario
+
+log = get_logger(__name__)
+
+
+
+@dataclass(frozen=True)
+class TwinResult:
+    """``summary`` has the :data:`TWIN` columns; ``surfacings`` the :data:`TRUTH` rows of every
+    twin glider and level; ``paths`` what was written."""
+
+    scenario: str
+    seed: int
+    summary: pd.DataFrame
+    surfacings: pd.DataFrame
+    paths: list[Path]
+
+
+def summarise(surfacings: pd.DataFrame, scenario: str) -> pd.DataFrame:
+    """The :data:`TWIN` summary of truth rows (segments only: surfacing_id > 0)."""
+    seg = surfacings[surfacings["surfacing_id"] > 0]
+    rows = []
+    for (err, aim), g in seg.groupby(["model_error_mps", "aim_method"], sort=True):
+        e = g["surfacing_error_m"].to_numpy()
+        per_km = e / (g["segment_length_m"].to_numpy() / 1000.0)
+        rows.append({
+            "scenario": scenario, "model_error_mps": float(err), "aim_method": aim, "n_segments": len(g),
+            "median_m": float(np.median(e)), "mean_m": float(np.mean(e)), "p90_m": float(np.percentile(e, 90)),
+            "median_m_per_km": float(np.median(per_km)), "mean_m_per_km": float(np.mean(per_km)),
+            "p90_m_per_km": float(np.percentile(per_km, 90)),
+            "median_segment_km": float(np.median(g["segment_length_m"]) / 1000.0),
+        })
+    out = pd.DataFrame(rows, columns=TWIN.names)
+    return out.astype({"n_segments": np.int32})
+
+
+def _markdown(summary: pd.DataFrame) -> str:
+    head = ("| model error (m/s) | aiming | segments | median (m) | mean (m) | p90 (m) | median (m/km) | "
+            "mean (m/km) | p90 (m/km) |\n|---|---|---|---|---|---|---|---|---|\n")
+    body = "".join(
+        f"| {r.model_error_mps:.3f} | {r.aim_method} | {r.n_segments} | {r.median_m:.0f} | {r.mean_m:.0f} | "
+        f"{r.p90_m:.0f} | {r.median_m_per_km:.0f} | {r.mean_m_per_km:.0f} | {r.p90_m_per_km:.0f} |\n"
+        for r in summary.itertuples())
+    return head + body
+
+
+def _figure(summary: pd.DataFrame, path: Path, title: str) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4), constrained_layout=True)
+    styles = {"glider": ("tab:red", "on-board aiming"), "ocean": ("tab:blue", "ocean-model aiming")}
+    for aim, g in summary.groupby("aim_method"):
+        color, label = styles[aim]
+        x = g["model_error_mps"].to_numpy()
+        for ax, unit in zip(axes, ("m", "m_per_km")):
+            ax.plot(x, g[f"median_{unit}"], "o-", color=color, label=f"{label}, median")
+            ax.plot(x, g[f"p90_{unit}"], "s--", color=color, alpha=0.6, label=f"{label}, 90th percentile")
+    axes[0].set_ylabel("surfacing error |arrival - W| (m)")
+    axes[0].set_yscale("log")
+    axes[1].set_ylabel("surfacing error per km of segment (m/km)")
+    for ax in axes:
+        ax.set_xlabel("model error RMS per component (m/s)")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    fig.suptitle(title, fontsize=10)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=110, metadata={"Software": None})
+    plt.close(fig)
+    return path
+
+
+def twin(scenario: Scenario, model_errors_mps: Sequence[float], out_dir: Path, seed: int,
+         *, noise: UkfNoise = UkfNoise()) -> TwinResult:
+    """Run the twin experiment for each model-error level.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Missions, gliders and the model; its ``[model_error]`` scales set the error field's
+        correlation, ``model_errors_mps`` its RMS (m/s per component).
+    model_errors_mps : sequence of float
+        Model-error levels (m/s, >= 0).
+    out_dir : Path
+        Writes ``out_dir/<scenario>/twin/{summary.csv, summary.md, surfacings.parquet, twin.png}``.
+    seed : int
+        Seed of the GPS and dead-reckoning draws (shared by the twins).
+    noise : UkfNoise
+        Dead-reckoning noise model.
+
+    Returns
+    -------
+    TwinResult
+    """
+    levels = [float(e) for e in model_errors_mps]
+    if not levels or any(not np.isfinite(e) or e < 0 for e in levels):
+        raise ConfigError(f"twin: model errors must be finite and >= 0 m/s, got {list(model_errors_mps)!r}")
+    model = fields.model_field(scenario)
+    frames = []
+    for e in levels:
+        sc = scenario.with_model_error(e)
+        runs = runs_of(sc, "glider") + runs_of(sc, "ocean")
+        frames.append(fly_missions(runs, fields.truth_field(sc, model), model, seed, noise, model_error_mps=e))
+        log.info("twin %s: model error %.3f m/s flown (%d surfacings)", scenario.name, e, len(frames[-1]))
+    surf = pd.concat(frames, ignore_index=True)
+    summary = summarise(surf, scenario.name)
+    d = Path(out_dir) / scenario.name / "twin"
+    with atomic_path(d / "summary.csv") as tmp:
+        summary.to_csv(tmp, index=False, float_format="%.6g")
+    with atomic_path(d / "summary.md") as tmp:
+        tmp.write_text(f"# Twin experiment: scenario {scenario.name}, seed {seed} (synthetic)\n\n" + _markdown(summary))
+    paths = [d / "summary.csv", d / "summary.md",
+             write_table(surf.assign(synthetic=True), d / "surfacings.parquet", TRUTH.schema),
+             _figure(summary, d / "twin.png", f"Twin experiment, scenario {scenario.name} (synthetic, seed {seed})")]
+    return TwinResult(scenario.name, seed, summary, surf, paths)
