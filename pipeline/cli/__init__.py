@@ -22,18 +22,15 @@ VERBS = (
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="glider-replay", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="glider-replay",
+        description="Replay Slocum glider navigation with on-board and ocean-model aiming "
+                    "(Smith et al., OMAE2010-29094), stage by stage.")
     parser.add_argument("--version", action="version", version=f"glider-replay {__version__}")
     parser.add_argument("-v", "--verbose", action="count", default=0, help="more log output (-v: debug)")
     sub = parser.add_subparsers(dest="verb", required=True, metavar="STAGE")
     for name in VERBS:
-        try:
-            module = importlib.import_module(f"pipeline.cli.{name}")
-        except ModuleNotFoundError as exc:
-            if exc.name != f"pipeline.cli.{name}":
-                raise
-            continue  # verb not built yet
-        module.register(sub)
+        importlib.import_module(f"pipeline.cli.{name}").register(sub)
     return parser
 
 
