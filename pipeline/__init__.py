@@ -4,4 +4,9 @@ Stages (each a plain typed function, see ``docs/architecture.md``):
 ingest -> fetch -> replay (aiming + UKF) -> report / export, driven by ``pipeline.run``.
 """
 
+from pathlib import Path
+
 __version__ = "0.1.0"
+
+#: the project checkout (catalog/, out/ and ../shared are found from here)
+PROJECT_ROOT = Path(__file__).resolve().parents[1]

@@ -5,8 +5,6 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from pipeline.export import export
-
 
 def register(sub) -> None:
     p = sub.add_parser(
@@ -21,6 +19,8 @@ def register(sub) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from pipeline.export import export  # deferred: --help and other verbs start fast
+
     missions = [m for group in args.missions for m in group] if args.missions else None
     for path in export(args.deployment_dir, missions):
         print(path)

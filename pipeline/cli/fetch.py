@@ -5,9 +5,6 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from pipeline.ocean.fetch import fetch
-from pipeline.ocean.source import spec_from_argument
-
 
 def register(sub) -> None:
     p = sub.add_parser(
@@ -28,6 +25,9 @@ def register(sub) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from pipeline.ocean.fetch import fetch  # deferred: --help and other verbs start fast
+    from pipeline.ocean.source import spec_from_argument
+
     spec = spec_from_argument(args.ocean, args.kind)
     cache = args.cache_dir or args.deployment_dir.parent / "_cache" / "ocean"
     missions = [m for group in args.missions for m in group] if args.missions else None

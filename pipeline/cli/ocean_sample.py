@@ -5,11 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-import pandas as pd
-
 from pipeline.errors import ConfigError
-from pipeline.io import atomic_path
-from pipeline.ocean.source import open_reader, spec_from_argument
 
 COLUMNS = ("time_utc", "lat_deg", "lon_deg", "depth_m")
 
@@ -28,6 +24,10 @@ def register(sub) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
+    import pandas as pd  # deferred: --help and other verbs start fast
+    from pipeline.ocean.source import open_reader, spec_from_argument
+    from pipeline.io import atomic_path
+
     if not args.points.is_file():
         raise ConfigError(f"{args.points} not found")
     df = pd.read_csv(args.points)

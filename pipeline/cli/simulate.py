@@ -5,8 +5,6 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from pipeline.sim import load_scenario, simulate
-
 
 def register(sub) -> None:
     p = sub.add_parser(
@@ -22,6 +20,8 @@ def register(sub) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from pipeline.sim import load_scenario, simulate  # deferred: --help and other verbs start fast
+
     sc = load_scenario(args.scenario)
     res = simulate(sc, sc.seed if args.seed is None else args.seed, args.out, write_ocean=not args.no_ocean)
     print(f"{res.root}: {res.n_surfacings} surfacings, {res.n_segments} segments, {len(res.logs)} logs, "

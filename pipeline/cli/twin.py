@@ -6,7 +6,6 @@ import argparse
 from pathlib import Path
 
 from pipeline.errors import ConfigError
-from pipeline.sim import load_scenario, twin
 
 
 def _levels(text: str) -> list[float]:
@@ -31,6 +30,8 @@ def register(sub) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from pipeline.sim import load_scenario, twin  # deferred: --help and other verbs start fast
+
     if not args.model_error:
         raise ConfigError("twin: --model-error needs at least one level")
     sc = load_scenario(args.scenario)

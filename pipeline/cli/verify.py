@@ -7,7 +7,6 @@ import sys
 from pathlib import Path
 
 from pipeline.errors import PipelineError
-from pipeline.export import replay_files, verify
 
 
 def register(sub) -> None:
@@ -21,6 +20,8 @@ def register(sub) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from pipeline.export import replay_files, verify  # deferred: --help and other verbs start fast
+
     files = [f for p in args.paths for f in ([p] if p.is_file() else replay_files(p))]
     if not files:
         raise PipelineError(f"no replays/*.rrd or *.mcap under {', '.join(map(str, args.paths))}; "

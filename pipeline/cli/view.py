@@ -5,8 +5,6 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from pipeline.export.view import find_recording, screenshot, view
-
 
 def register(sub) -> None:
     p = sub.add_parser(
@@ -22,6 +20,8 @@ def register(sub) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from pipeline.export.view import find_recording, screenshot, view  # deferred: --help and other verbs start fast
+
     rrd = find_recording(args.out, args.deployment, args.mission)
     if args.screenshot:
         print(screenshot(rrd, args.screenshot))

@@ -179,6 +179,8 @@ def binary_surfacings(s: Sensors, files: list[str], deployment: str, mission: st
         "because": "", "source_kind": "slocum",
         "source_file": [files[k] for k in fixes["file"].to_numpy()[first]],
     })
+    unset = (surf["wpt_lat_deg"] == 0.0) & (surf["wpt_lon_deg"] == 0.0)  # c_wpt_* 0/0: no waypoint set
+    surf.loc[unset, ["wpt_lat_deg", "wpt_lon_deg"]] = np.nan
     return surf, _water_v_sensors(s, files, deployment, mission, lead, dive_start), rejects
 
 

@@ -82,6 +82,14 @@ def test_modena_surfacing_count_matches_independent_read(modena):
     assert res.n_rejected_files == 0 and not res.missing_caches
 
 
+def test_unset_waypoint_zero_zero_is_no_waypoint(modena):
+    # modena-2016-252-5 dives with c_wpt_lat = c_wpt_lon = 0 (no waypoint set), 9000 km away
+    _, dep = modena
+    surf = pd.read_parquet(dep / "surfacings.parquet")
+    assert not ((surf["wpt_lat_deg"] == 0.0) & (surf["wpt_lon_deg"] == 0.0)).any()
+    assert surf.loc[surf["mission"] == "modena-2016-252-5", "wpt_lat_deg"].isna().all()
+
+
 def test_modena_segments_follow_surfacings(modena):
     _, dep = modena
     surf = pd.read_parquet(dep / "surfacings.parquet")

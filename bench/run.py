@@ -1,0 +1,89 @@
+"""Orchestration benchmark (issue 8): the demo deployment end to end from nothing (all stages,
+including generating it), a no-op re-run, and a re-run after one mission's input changed, as a
+fraction of the full run. Each run is ``python -m pipeline run`` in a fresh process with the
+default scheduler (a dask LocalCluster); peak memory is the resident set of the whole process
+tree (driver + workers), sampled every 0.1 s.
+
+Targets: full run < 180 s on 2 cores, no-op < 5 s, one of N missions < 2/N of the full run plus
+fixed start-up (the no-op time), peak memory < 2 GB.
+"""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import psutil
+
+from pipeline.io import read_json
+
+ROOT = Path(__file__).resolve().parents[1]
+DEMO = ROOT / "catalog" / "deployments" / "demo.toml"
+_FIX = re.compile(rb"(GPS Location:\s+-?\d+\.\d\d)(\d)")
+
+
+def perturb_fix(path: Path) -> None:
+    """Move the first GPS fix of a Dockserver log by one unit of the third decimal of minutes
+    (about 2 m): a content change that alters the mission's surfacings."""
+    data = path.read_bytes()
+    m = _FIX.search(data)
+    if m is None:
+        raise ValueError(f"{path}: no 'GPS Location:' line to perturb")
+    digit = str((int(m.group(2)) + 1) % 10).encode()
+    path.write_bytes(data[: m.start(2)] + digit + data[m.end(2):])
+
+
+def timed_run(args: list[str]) -> tuple[float, float, str]:
+    """Wall time (s), peak resident memory of the process tree (bytes) and stdout of a run."""
+    t0 = time.perf_counter()
+    proc = subprocess.Popen([sys.executable, "-m", "pipeline", "run", *args], cwd=ROOT,
+                            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
+    root, peak = psutil.Process(proc.pid), 0
+    while proc.poll() is None:
+        try:
+            procs = [root, *root.children(recursive=True)]
+            peak = max(peak, sum(p.memory_info().rss for p in procs if p.is_running()))
+        except psutil.Error:
+            pass
+        time.sleep(0.1)
+    out = proc.stdout.read().decode()
+    if proc.returncode != 0:
+        raise RuntimeError(f"run {' '.join(args)} failed ({proc.returncode}):\n{out}")
+    return time.perf_counter() - t0, peak, out
+
+
+def main() -> None:
+    with tempfile.TemporaryDirectory(prefix="bench-run-") as tmp:
+        out = Path(tmp) / "out"
+        args = [str(DEMO), "--out", str(out)]
+        full_s, full_mem, text = timed_run(args)
+        manifest = read_json(out / "demo" / "manifest.json")
+        missions = sorted(manifest["missions"])
+        stage_s: dict[str, float] = {}
+        for entries in [manifest["deployment_stages"], *manifest["missions"].values()]:
+            for stage, e in entries.items():
+                stage_s[stage] = stage_s.get(stage, 0.0) + e["seconds"]
+        noop_s, noop_mem, _ = timed_run(args)
+        from pipeline.ingest import group_by_mission
+
+        groups = group_by_mission([out / "_generated" / "demo" / "archive"])
+        target = missions[0]
+        perturb_fix(next(p for p in sorted(groups[target]) if p.suffix == ".log"))
+        one_s, one_mem, one_text = timed_run(args)
+        reran = read_json(out / "demo" / "manifest.json")["missions"]
+        changed = [m for m in missions if reran[m]["replay"]["finished_utc"] != manifest["missions"][m]["replay"]["finished_utc"]]
+    n = len(missions)
+    print(text.strip())
+    print(f"stage seconds (summed over tasks, first run): "
+          + ", ".join(f"{k} {v:.1f}" for k, v in sorted(stage_s.items(), key=lambda kv: -kv[1])))
+    print(f"full run from nothing (generate + all stages, {n} missions): {full_s:6.1f} s   (target < 180 s)")
+    print(f"no-op re-run:                                       {noop_s:6.1f} s   (target < 5 s)")
+    print(f"one mission changed ({', '.join(changed)} replayed):   {one_s:6.1f} s   = {one_s / full_s:.2f} of full "
+          f"(target < 2/N = {2 / n:.2f} + start-up {noop_s / full_s:.2f})")
+    print(f"peak memory, process tree: full {full_mem / 2**20:.0f} MiB, no-op {noop_mem / 2**20:.0f} MiB, "
+          f"one mission {one_mem / 2**20:.0f} MiB   (target < 2048 MiB)")
+    print(one_text.strip().splitlines()[0])

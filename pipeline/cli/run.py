@@ -1,0 +1,40 @@
+"""``python -m pipeline run [DESCRIPTOR|DIR ...]``: every stage of every deployment, incremental."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from pipeline import PROJECT_ROOT
+
+DEFAULT_CATALOG = PROJECT_ROOT / "catalog" / "deployments"
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "run", help="run every stage of the catalog's deployments (only what changed)",
+        description="Reads deployment descriptors (catalog/deployments/*.toml by default) and their archives; "
+                    "runs ingest, fetch, replay, report, export and verify per mission, recomputing only what "
+                    "the manifest says is stale; writes OUT/<deployment>/ (tables, replay/, reports/, replays/, "
+                    "manifest.json) and prints a summary. Exit status 1 when a mission or deployment failed.")
+    p.add_argument("descriptors", nargs="*", type=Path, default=[DEFAULT_CATALOG],
+                   help="descriptor .toml files or folders of them (default: catalog/deployments)")
+    p.add_argument("--out", type=Path, default=None, help="output folder (default: each descriptor's 'output')")
+    p.add_argument("--scheduler", default=None,
+                   help="sync | threads | local | tcp://HOST:PORT (default $DASK_SCHEDULER_ADDRESS, else local)")
+    p.add_argument("--missions", default=None, help="comma-separated mission ids to run (default: all)")
+    p.add_argument("--workers", type=int, default=None, help="workers of threads/local (default: CPU count)")
+    p.add_argument("--wait", type=float, default=0.0, metavar="SECONDS",
+                   help="wait this long for another run holding a deployment's lock (default: refuse at once)")
+    p.set_defaults(func=_run)
+
+
+def _run(args: argparse.Namespace) -> int:
+    from pipeline.run import run  # deferred: --help and other verbs start fast
+
+    missions = [m for m in args.missions.split(",") if m] if args.missions else None
+    summary = run(args.descriptors, out=args.out, scheduler=args.scheduler, missions=missions,
+                  lock_wait_s=args.wait, n_workers=args.workers)
+    print(summary.render(), file=sys.stdout)
+    return 0 if summary.ok else 1

@@ -1,0 +1,134 @@
+"""Content hashes, the manifest's freshness rule, the lock and the executors."""
+
+from __future__ import annotations
+
+import hashlib
+import multiprocessing as mp
+import os
+import threading
+import time
+
+import pytest
+
+from pipeline.errors import ConfigError, LockedError
+from pipeline.run.executor import Executor, resolve_scheduler
+from pipeline.run.lock import deployment_lock
+from pipeline.run.manifest import HashCache, Manifest, code_version, tool_versions
+
+
+def test_hash_cache_hashes_content_and_reuses_stat(tmp_path):
+    f = tmp_path / "a.bin"
+    f.write_bytes(b"glider" * 1000)
+    cache = HashCache(tmp_path / ".h.json")
+    assert cache.sha256(f) == hashlib.sha256(b"glider" * 1000).hexdigest()
+    cache.save()
+    # a stale cache entry with the same (size, mtime) is trusted: proves no re-read happens
+    again = HashCache(tmp_path / ".h.json")
+    again._table[str(f)][2] = "cached"
+    assert again.sha256(f) == "cached"
+    os.utime(f, ns=(time.time_ns(), time.time_ns() + 10**9))  # touch: re-hashed, same content
+    assert again.sha256(f) == hashlib.sha256(b"glider" * 1000).hexdigest()
+    assert again.sha256(tmp_path / "none") is None
+
+
+def test_manifest_freshness(tmp_path):
+    dep = tmp_path / "dep"
+    (dep / "replay").mkdir(parents=True)
+    src, out = tmp_path / "in.txt", dep / "replay" / "m.parquet"
+    src.write_text("one")
+    hashes, man = HashCache(dep / ".h.json"), Manifest(dep, "dep")
+    plan = man.plan("replay", [src], {"speed_mps": 0.2}, hashes)
+    assert not man.fresh("m", "replay", plan, hashes)
+    out.write_text("result")
+    man.record("m", "replay", plan, [out], hashes, seconds=1.0)
+    reloaded = Manifest(dep, "dep")
+    assert reloaded.get("m", "replay")["outputs"] == {"replay/m.parquet": hashlib.sha256(b"result").hexdigest()}
+    assert reloaded.fresh("m", "replay", man.plan("replay", [src], {"speed_mps": 0.2}, hashes), hashes)
+    assert not reloaded.fresh("m", "replay", man.plan("replay", [src], {"speed_mps": 0.3}, hashes), hashes)
+    src.write_text("two")
+    assert not reloaded.fresh("m", "replay", man.plan("replay", [src], {"speed_mps": 0.2}, hashes), hashes)
+    src.write_text("one")
+    out.write_text("tampered")
+    assert not reloaded.fresh("m", "replay", man.plan("replay", [src], {"speed_mps": 0.2}, hashes), hashes)
+    assert reloaded.fresh("m", "replay", plan, hashes, check_content=False)
+    out.unlink()
+    assert not reloaded.fresh("m", "replay", plan, hashes, check_content=False)
+    man.record("m", "replay", plan, [], hashes, seconds=0.1, error="boom")
+    assert not Manifest(dep, "dep").fresh("m", "replay", plan, hashes)
+    assert man.forget("m") == [] and Manifest(dep, "dep").missions() == []
+
+
+def test_code_and_tool_versions():
+    assert len(code_version("export")) == 64 and code_version("export") != code_version("ingest")
+    assert tool_versions("export")["rerun-sdk"] == "0.41.0"
+    assert tool_versions("export")["foxglove-sdk"] == "0.30.3"
+
+
+def _hold(path, ready, release):
+    with deployment_lock(path):
+        ready.set()
+        release.wait(10)
+
+
+def test_lock_refuses_then_waits(tmp_path):
+    ctx = mp.get_context("spawn")
+    ready, release = ctx.Event(), ctx.Event()
+    holder = ctx.Process(target=_hold, args=(tmp_path, ready, release))
+    holder.start()
+    try:
+        assert ready.wait(30)
+        with pytest.raises(LockedError, match=rf"another run \(pid {holder.pid}.*--wait"):
+            with deployment_lock(tmp_path):
+                pass
+        t0 = time.monotonic()
+        timer = threading.Timer(0.5, release.set)
+        timer.start()
+        with deployment_lock(tmp_path, wait_s=20):
+            assert time.monotonic() - t0 >= 0.4
+        timer.join()
+    finally:
+        release.set()
+        holder.join(10)
+
+
+def test_lock_released_by_sigkill(tmp_path):
+    ctx = mp.get_context("spawn")
+    ready, release = ctx.Event(), ctx.Event()
+    holder = ctx.Process(target=_hold, args=(tmp_path, ready, release))
+    holder.start()
+    assert ready.wait(30)
+    holder.kill()
+    holder.join(10)
+    with deployment_lock(tmp_path):  # the kernel dropped the dead holder's lock
+        pass
+
+
+def _square(x):
+    return x * x
+
+
+@pytest.mark.parametrize("scheduler", ["sync", "threads"])
+def test_executor_results(scheduler):
+    with Executor(scheduler, n_workers=2) as ex:
+        futs = {ex.submit(_square, i): i for i in range(5)}
+        assert sorted(f.result() for f in ex.as_completed(futs)) == [0, 1, 4, 9, 16]
+
+
+def test_sync_executor_runs_lazily_in_order():
+    seen = []
+    with Executor("sync") as ex:
+        futs = [ex.submit(seen.append, i) for i in range(3)]
+        assert seen == []
+        it = ex.as_completed(futs)
+        next(it).result()
+        assert seen == [0]
+
+
+def test_scheduler_resolution(monkeypatch):
+    monkeypatch.delenv("DASK_SCHEDULER_ADDRESS", raising=False)
+    assert resolve_scheduler(None) == "local"
+    monkeypatch.setenv("DASK_SCHEDULER_ADDRESS", "tcp://127.0.0.1:1")
+    assert resolve_scheduler(None) == "tcp://127.0.0.1:1"
+    assert resolve_scheduler("sync") == "sync"
+    with pytest.raises(ConfigError, match="tcp://HOST:PORT"):
+        resolve_scheduler("mpi")
