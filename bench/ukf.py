@@ -4,9 +4,9 @@ model in the same run, and the per-segment ellipses of a replay.
 * Full 2000 m case (60 m yos, 26 deg, 0.75 km/h, attitude 5 Hz + pressure 1 Hz: 48,000 steps,
   9,600 pressure updates) with the fast filter; filterpy runs the first ``REF_STEPS`` steps and
   is compared per step. Targets: >= 200x filterpy's per-step speed, < 1 s for the full case.
-* 294 segments like modena-20160909T1758 (128 distinct depths, lengths 0.3-6 km) through
+* 293 segments like modena-20160909T1758's (121 distinct depths 3-22 m, lengths 0.1-7 km) through
   ``segment_ellipses`` (depth nodes), against the replaced path (one exact filter run per
-  distinct depth, ~8 M steps: 60-120 s on the 2 shared cores) in the same run, with the
+  distinct depth, 8.4 M steps: 30-120 s on the 2 shared cores) in the same run, with the
   interpolation error. Target: < 15 s.
 """
 
@@ -19,7 +19,8 @@ import numpy as np
 
 REF_STEPS = 1500
 FULL_DISTANCE_M = 2000.0
-N_SEGMENTS = 300
+#: modena-20160909T1758's segments come in 3 missions of 120, 67 and 106
+MISSION_SPLITS = [120, 187]
 
 
 def _best_of(fn, repeat: int) -> float:
@@ -33,6 +34,7 @@ def _best_of(fn, repeat: int) -> float:
 
 def main() -> None:
     from pipeline.config import UkfNoise
+    import pipeline.replay.ukf as ukf
     from pipeline.replay.ukf import DEPTH_NODE_RATIO, PAPER_SPEED_MPS, fast, model, reference, segment_ellipses
 
     print(f"load average before the run: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores "
@@ -61,10 +63,16 @@ def main() -> None:
     print(f"  covariance after {REF_STEPS} steps, max |fast - filterpy| / sqrt(Pii Pjj) = {diff:.1e} (target 1e-6)")
 
     lengths, depths = _modena_like(np.random.default_rng(5))
-    segment_ellipses(lengths[:2], depths[:2], pitch_deg=26.0, speed_mps=PAPER_SPEED_MPS)
+    segment_ellipses(lengths[:2], depths[:2], pitch_deg=26.0, speed_mps=PAPER_SPEED_MPS)  # compile
+    ukf._NODES.clear()  # no node kept from an earlier call
     t0 = time.perf_counter()
     e = segment_ellipses(lengths, depths, pitch_deg=26.0, speed_mps=PAPER_SPEED_MPS)
     seg_s = time.perf_counter() - t0
+    ukf._NODES.clear()
+    t0 = time.perf_counter()
+    for part_l, part_d in zip(np.split(lengths, MISSION_SPLITS), np.split(depths, MISSION_SPLITS)):
+        segment_ellipses(part_l, part_d, pitch_deg=26.0, speed_mps=PAPER_SPEED_MPS)
+    missions_s = time.perf_counter() - t0
     lo = np.floor(np.log(depths) / np.log(DEPTH_NODE_RATIO))  # each segment reads nodes lo and lo + 1
     nodes = np.unique(np.concatenate([lo, lo + 1]))
     node_steps = sum((lengths * DEPTH_NODE_RATIO**k / depths)[(lo == k) | (lo + 1 == k)].max()
@@ -80,6 +88,8 @@ def main() -> None:
           f"{groups.size} distinct depths {depths.min():.1f}-{depths.max():.1f} m):")
     print(f"  depth nodes (ratio {DEPTH_NODE_RATIO}): {seg_s:6.1f} s  ({nodes.size} nodes, "
           f"{node_steps / 1e6:.1f} M filter steps; target < 15 s)")
+    print(f"  the same in {len(MISSION_SPLITS) + 1} calls, one per mission as the replay does (nodes kept "
+          f"across calls): {missions_s:6.1f} s")
     print(f"  baseline, one exact run per depth: {base_s:6.1f} s  ({groups.size} runs, {steps / 1e6:.1f} M filter steps; "
           f"through filterpy ~{steps * ref_step_us / 1e6 / 3600:.0f} h)  speed-up {base_s / seg_s:.1f}x")
     for k in ("semi_major_m", "semi_minor_m", "vertical_m"):
@@ -89,12 +99,13 @@ def main() -> None:
 
 
 def _modena_like(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-    """Segments like modena-20160909T1758 (294 segments, 128 distinct depths at 0.1 m, ~8 M
-    filter steps for one run per depth): 47 % at one repeated depth, the rest measured
-    yo depths 15-95 m on the 0.1 m grid, lengths log-normal (median 2.3 km, 0.3-6 km)."""
-    n = 294
-    depths = np.where(rng.random(n) < 0.47, 60.0, np.round(np.clip(rng.normal(45.0, 15.0, n), 15.0, 95.0), 1))
-    lengths = np.clip(rng.lognormal(np.log(2300.0), 0.5, n), 300.0, 6000.0)
+    """Segments like those modena-20160909T1758's replay passes (293 segments in 3 missions,
+    127 distinct yo depths on the 0.1 m grid, 3-22.4 m with median 16.2 m, lengths 93-6903 m
+    with median 1.5 km; 7.5 M steps for one exact run per depth): depths 22.5 m less a gamma
+    deviate, lengths log-normal, drawn with the same spread."""
+    n = 293
+    depths = np.round(np.clip(22.5 - rng.gamma(2.0, 3.5, n), 3.0, 22.5), 1)
+    lengths = np.clip(rng.lognormal(np.log(1500.0), 0.75, n), 90.0, 7000.0)
     return lengths, depths
 
 

@@ -117,3 +117,18 @@ def test_concurrent_calls_from_threads_agree_with_serial_ones():
         parallel = list(pool.map(job, range(6)))
     for i, got in enumerate(parallel):
         np.testing.assert_array_equal(got, job(i))
+
+
+def test_nodes_kept_across_calls_give_the_same_ellipses():
+    # the replay calls once per mission; a later, longer segment reruns the shared nodes further
+    import pipeline.replay.ukf as ukf
+
+    ukf._NODES.clear()
+    first = segment_ellipses([800.0], 33.3, pitch_deg=26.0, speed_mps=SPEED)
+    later = segment_ellipses([2500.0, 800.0], 33.3, pitch_deg=26.0, speed_mps=SPEED)
+    assert len(ukf._NODES) == 2 and all(v.shape[0] > 2500.0 / 1.1 / SPEED / 0.2 for v in ukf._NODES.values())
+    ukf._NODES.clear()
+    fresh = segment_ellipses([2500.0, 800.0], 33.3, pitch_deg=26.0, speed_mps=SPEED)
+    for k, v in fresh.items():
+        np.testing.assert_array_equal(later[k], v)
+        assert later[k][1] == first[k][0]

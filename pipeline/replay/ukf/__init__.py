@@ -8,6 +8,8 @@ straight sawtooth segment (paper section "Dead reckoning error estimation"; ``do
 
 from __future__ import annotations
 
+import threading
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
@@ -30,6 +32,12 @@ DEPTH_NODE_RATIO = 1.1
 #: segments longer than this (m; ~67 h at 0.75 km/h, far beyond any glider segment) get a NaN
 #: ellipse with a warning instead of hours of filtering (e.g. a waypoint thousands of km away)
 MAX_SEGMENT_M = 50_000.0
+#: the depth nodes' covariance series (32 bytes per 0.2 s step) are kept across calls, the
+#: replay calling segment_ellipses once per mission on nodes the missions share; the least
+#: recently used are dropped beyond this size
+NODE_CACHE_BYTES = 256 * 2**20
+_NODES: OrderedDict[tuple, np.ndarray] = OrderedDict()
+_NODES_LOCK = threading.Lock()
 
 
 @dataclass(frozen=True)
@@ -126,15 +134,39 @@ def _node_reads(n_steps: np.ndarray, depth_m: np.ndarray, every: int) -> tuple[n
 
 
 def _interpolate(c_lo: np.ndarray, c_hi: np.ndarray, f: np.ndarray) -> np.ndarray:
-    """Position covariance (n, 3, 3) between two depth nodes: the variances log-linearly (a power
-    law of the flight time is reproduced exactly), the horizontal correlation linearly, weight
-    ``f`` of ``c_hi``; the other cross terms (unused) are zero."""
+    """Position covariance (n, 3, 3) between two depth nodes, from their (Pxx, Pxy, Pyy, Pzz)
+    rows (n, 4): the variances log-linearly (a power law of the flight time is reproduced
+    exactly), the horizontal correlation linearly, weight ``f`` of ``c_hi``; the other cross
+    terms (unused) are zero."""
     out = np.zeros((f.size, 3, 3))
-    for a in range(3):
-        out[:, a, a] = np.exp((1.0 - f) * np.log(c_lo[:, a, a]) + f * np.log(c_hi[:, a, a]))
-    rho = [c[:, 0, 1] / np.sqrt(c[:, 0, 0] * c[:, 1, 1]) for c in (c_lo, c_hi)]
+    for a, col in enumerate((0, 2, 3)):
+        out[:, a, a] = np.exp((1.0 - f) * np.log(c_lo[:, col]) + f * np.log(c_hi[:, col]))
+    rho = [c[:, 1] / np.sqrt(c[:, 0] * c[:, 2]) for c in (c_lo, c_hi)]
     out[:, 0, 1] = out[:, 1, 0] = ((1.0 - f) * rho[0] + f * rho[1]) * np.sqrt(out[:, 0, 0] * out[:, 1, 1])
     return out
+
+
+def _node_series(su: model.FilterSetup, flight: tuple, k: np.ndarray, pitch_rad: np.ndarray, speed_mps: np.ndarray,
+                 need: np.ndarray) -> list[np.ndarray]:
+    """(Pxx, Pxy, Pyy, Pzz) after 0 .. >= need[i] steps of node i (depth ``DEPTH_NODE_RATIO**k[i]``
+    m), from the cache or run (the missing or too short ones together, in parallel)."""
+    keys = [(flight, int(k[i]), float(pitch_rad[i]), float(speed_mps[i])) for i in range(k.size)]
+    with _NODES_LOCK:
+        have = [_NODES.get(key) for key in keys]
+    todo = np.array([i for i, h in enumerate(have) if h is None or h.shape[0] <= need[i]], dtype=np.int64)
+    if todo.size:
+        runs = fast.run_series(su, DEPTH_NODE_RATIO ** k[todo].astype(float), pitch_rad[todo], speed_mps[todo],
+                               need[todo])
+        for i, r in zip(todo, runs):
+            have[i] = r
+    with _NODES_LOCK:
+        for key, h in zip(keys, have):
+            if h.nbytes <= NODE_CACHE_BYTES:
+                _NODES[key] = h
+                _NODES.move_to_end(key)
+        while sum(v.nbytes for v in _NODES.values()) > NODE_CACHE_BYTES:
+            _NODES.popitem(last=False)
+    return have
 
 
 def segment_ellipses(lengths_m, max_depths_m, *, pitch_deg, speed_mps, noise: UkfNoise = UkfNoise(),
@@ -144,15 +176,17 @@ def segment_ellipses(lengths_m, max_depths_m, *, pitch_deg, speed_mps, noise: Uk
     The covariance is a deterministic function of the flight time, yo depth, pitch, speed and
     noise model (noise-free nominal measurements), and a filter run to time T passes through
     every shorter time. Segments are grouped by pitch (rounded to ``PITCH_RESOLUTION_DEG``) and
-    speed (``SPEED_RESOLUTION_MPS``); a group flies its members' mean pitch and speed (exactly
+    speed (``SPEED_RESOLUTION_MPS``); a group flies its members' median pitch and speed (exactly
     theirs when they are equal, as with the replay's defaults). Within a group the filter runs
     only at the depth nodes ``DEPTH_NODE_RATIO**k`` (m) that bracket the segments' depths, each
     node once to the longest read it serves, the nodes in parallel. A segment reads both nodes at
     its own yo phase (the same number of half-yos, and the same time since the last depth update)
-    and its position variances are interpolated log-linearly in log depth.
+    and its position variances are interpolated log-linearly in log depth. The nodes' position
+    covariance series are kept across calls (``NODE_CACHE_BYTES``): the replay calls once per
+    mission, on nodes the missions share.
 
     Exactness, against one filter run per segment (:func:`dead_reckoning_ellipses`): semi-axes and
-    3-sigma depth within 0.3 % for depths 5-200 m and lengths 100-5000 m (median ~1e-4;
+    3-sigma depth within 0.3 % for depths 3-200 m and lengths 100-7000 m (median < 1e-3;
     ``tests/ukf/test_api.py`` asserts < 1 %, ``bench/ukf.py`` prints it); a depth on a node is the
     exact filter. Flight times (length / the segment's own speed) are placed on the 0.2 s step
     grid. Members of a group whose pitch or speed differ within the rounding shift the yo phase of
@@ -205,18 +239,20 @@ def segment_ellipses(lengths_m, max_depths_m, *, pitch_deg, speed_mps, noise: Uk
     steps = _steps(length[idx], speed[idx], su.dt_s)  # flight time from the segment's own speed
     flight = np.stack([np.round(pitch[idx] / PITCH_RESOLUTION_DEG), np.round(speed[idx] / SPEED_RESOLUTION_MPS)], 1)
     group = np.unique(flight, axis=0, return_inverse=True)[1].ravel()
-    count = np.bincount(group)  # a group flies its members' mean pitch and speed (exact when all equal)
-    g_pitch, g_speed = (np.bincount(group, weights=a[idx]) / count for a in (np.radians(pitch), speed))
+    # a group flies its members' median pitch and speed (theirs exactly when all equal)
+    g_pitch, g_speed = (np.array([np.median(a[idx][group == g]) for g in range(group.max() + 1)])
+                        for a in (np.radians(pitch), speed))
     node, f, read = _node_reads(steps, depth[idx], su.pressure_every)  # (2, m), (m,), (2, m)
     nodes, which = np.unique(np.stack([np.tile(group, 2), node.ravel()], 1), axis=0, return_inverse=True)
-    which = which.ravel()
-    members = [np.flatnonzero(which == g) for g in range(nodes.shape[0])]
-    covs = fast.run_groups(su, DEPTH_NODE_RATIO ** nodes[:, 1].astype(float), g_pitch[nodes[:, 0]],
-                           g_speed[nodes[:, 0]], [read.ravel()[m] for m in members])
-    cov = np.empty((which.size, 3, 3))
-    for m, c in zip(members, covs):
-        cov[m] = c[:, :3, :3]
-    cov = cov.reshape(2, idx.size, 3, 3)
+    which, read = which.ravel(), read.ravel()
+    need = np.zeros(nodes.shape[0], dtype=np.int64)
+    np.maximum.at(need, which, read)
+    series = _node_series(su, (noise, pressure), nodes[:, 1], g_pitch[nodes[:, 0]], g_speed[nodes[:, 0]], need)
+    rows = np.empty((which.size, 4))
+    for g, h in enumerate(series):
+        m = which == g
+        rows[m] = h[read[m]]
+    cov = rows.reshape(2, idx.size, 4)
     for k, v in _summaries(_interpolate(cov[0], cov[1], f)).items():
         out[k][idx] = v
     return out

@@ -9,7 +9,8 @@ the position rows of P (f leaves attitude error and velocity unchanged), ``Pxz``
 from the Cholesky columns (sigma - mean = +-column), ``K S K^T = K Pxz^T``, and sigma points
 without attitude error reuse the reference attitude's Euler angles. The tests hold it to
 filterpy within 1e-6 (it agrees to ~1e-13). :func:`run_groups` runs many segment geometries
-in parallel (numba ``prange``).
+in parallel (numba ``prange``); :func:`run_series` does so keeping the position covariance of
+every step.
 
 The measurements are the noise-free nominal ones (zero expected innovation): the covariance
 is then a deterministic function of (segment time, depth, pitch, speed, noise model), which
@@ -106,9 +107,10 @@ def _invert(a, out, work):
 
 @njit(cache=True, fastmath=True)
 def _run(n_steps, dt, every, pitch, speed, max_depth, q_diag, r_diag, p0_diag, wm, wc, lam,
-         report_steps, out):
-    """Run one segment; ``out[j]`` gets P after ``report_steps[j]`` steps (sorted). 0 = ok,
-    1 = covariance lost positive definiteness."""
+         report_steps, out, series):
+    """Run one segment; ``out[j]`` gets P after ``report_steps[j]`` steps (sorted) and, unless
+    ``series`` is empty, ``series[k]`` the (Pxx, Pxy, Pyy, Pzz) of P after k steps, for k = 0 ..
+    n_steps. 0 = ok, 1 = covariance lost positive definiteness."""
     n = N_X
     x = np.zeros(n)
     p = np.zeros((n, n))
@@ -131,6 +133,9 @@ def _run(n_steps, dt, every, pitch, speed, max_depth, q_diag, r_diag, p0_diag, w
     pxz = np.zeros((n, 4))
     kg = np.zeros((n, 4))
     z = np.zeros(4)
+    keep = series.shape[0] > 0
+    if keep:
+        series[0, 0], series[0, 1], series[0, 2], series[0, 3] = p[0, 0], p[0, 1], p[1, 1], p[2, 2]
     j = 0
     while j < report_steps.shape[0] and report_steps[j] == 0:
         out[j, :, :] = p
@@ -235,16 +240,19 @@ def _run(n_steps, dt, every, pitch, speed, max_depth, q_diag, r_diag, p0_diag, w
         while j < report_steps.shape[0] and report_steps[j] == k + 1:
             out[j, :, :] = p
             j += 1
+        if keep:
+            series[k + 1, 0], series[k + 1, 1], series[k + 1, 2], series[k + 1, 3] = p[0, 0], p[0, 1], p[1, 1], p[2, 2]
     return 0
 
 
 @njit(cache=True, parallel=True)
 def _run_groups(n_steps, dt, every, pitch, speed, max_depth, q_diag, r_diag, p0_diag, wm, wc, lam,
-                offsets, report_steps, out, status):
+                offsets, report_steps, out, series_offsets, series, status):
     for g in prange(n_steps.shape[0]):
         lo, hi = offsets[g], offsets[g + 1]
         status[g] = _run(n_steps[g], dt, every, pitch[g], speed[g], max_depth[g], q_diag, r_diag, p0_diag,
-                         wm, wc, lam, report_steps[lo:hi], out[lo:hi])
+                         wm, wc, lam, report_steps[lo:hi], out[lo:hi],
+                         series[series_offsets[g]:series_offsets[g + 1]])
 
 
 def _noise_arrays(su: FilterSetup) -> tuple[np.ndarray, np.ndarray]:
@@ -269,6 +277,23 @@ def run_groups(su: FilterSetup, max_depth_m: np.ndarray, pitch_rad: np.ndarray, 
     list of g arrays of shape (len(report_steps[i]), 9, 9)
         The state covariance (SI units, track frame) at each requested step, in the given order.
     """
+    return _launch(su, max_depth_m, pitch_rad, speed_mps, report_steps, keep_series=False)[0]
+
+
+def run_series(su: FilterSetup, max_depth_m: np.ndarray, pitch_rad: np.ndarray, speed_mps: np.ndarray,
+               n_steps: np.ndarray) -> list[np.ndarray]:
+    """Position covariance after every step, for g geometries in parallel.
+
+    Parameters are those of :func:`run_groups`, with ``n_steps`` (g,) the steps to run. Returns
+    g arrays of shape (n_steps[i] + 1, 4): (Pxx, Pxy, Pyy, Pzz) (m^2, track frame) after 0 ..
+    n_steps[i] steps.
+    """
+    steps = [np.array([n], dtype=np.int64) for n in np.asarray(n_steps, dtype=np.int64)]
+    return _launch(su, max_depth_m, pitch_rad, speed_mps, steps, keep_series=True)[1]
+
+
+def _launch(su: FilterSetup, max_depth_m, pitch_rad, speed_mps, report_steps: list[np.ndarray],
+            keep_series: bool) -> tuple[list[np.ndarray], list[np.ndarray]]:
     wm, wc = weights()
     q_diag, r_diag = _noise_arrays(su)
     steps = [np.asarray(r, dtype=np.int64) for r in report_steps]
@@ -281,23 +306,29 @@ def run_groups(su: FilterSetup, max_depth_m: np.ndarray, pitch_rad: np.ndarray, 
     flat = np.concatenate(sorted_steps) if sorted_steps else np.zeros(0, np.int64)
     n_steps = np.array([int(r.max(initial=0)) for r in sorted_steps], dtype=np.int64)
     out = np.zeros((flat.shape[0], N_X, N_X))
+    series_offsets = np.zeros(len(sorted_steps) + 1, dtype=np.int64)
+    if keep_series:
+        series_offsets[1:] = np.cumsum(n_steps + 1)
+    series = np.zeros((series_offsets[-1], 4))
     status = np.zeros(len(sorted_steps), dtype=np.int64)
     pitch, speed, depth = (np.ascontiguousarray(np.asarray(a, dtype=float)[launch])
                            for a in (pitch_rad, speed_mps, max_depth_m))
     with _LAUNCH, numba.parallel_chunksize(1):
         _run_groups(n_steps, su.dt_s, su.pressure_every, pitch, speed, depth, q_diag, r_diag, su.p0_diag,
-                    wm, wc, LAMBDA, offsets, flat, out, status)
+                    wm, wc, LAMBDA, offsets, flat, out, series_offsets, series, status)
     if status.any():
         bad = np.flatnonzero(status)
         raise ReplayError(f"UKF covariance lost positive definiteness for {bad.size} geometry(ies) "
                           f"(first: depth {depth[bad[0]]} m); check the [ukf] noise model for extreme values")
     result: list[np.ndarray] = [np.empty(0)] * len(steps)
+    kept: list[np.ndarray] = [np.empty((0, 4))] * len(steps)
     for i, (g, o) in enumerate(zip(launch, orders)):
         block = out[offsets[i]:offsets[i + 1]]
         back = np.empty_like(block)
         back[o] = block
         result[g] = back
-    return result
+        kept[g] = series[series_offsets[i]:series_offsets[i + 1]].copy()
+    return result, kept
 
 
 def run(su: FilterSetup, report_steps: np.ndarray) -> np.ndarray:
