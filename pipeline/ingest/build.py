@@ -125,8 +125,9 @@ def label_surfacings(fix_t: np.ndarray, depth_t: np.ndarray, depth_m: np.ndarray
     idx = np.searchsorted(depth_t, fix_t)
     count = np.diff(idx)
     maxd = np.full(len(fix_t) - 1, -np.inf)
-    if len(depth_m):
-        red = np.maximum.reduceat(depth_m, np.clip(idx[:-1], 0, len(depth_m) - 1))
+    d = depth_m[:idx[-1]]  # depths after the last fix belong to no interval between fixes
+    if len(d):
+        red = np.maximum.reduceat(d, np.clip(idx[:-1], 0, len(d) - 1))
         maxd = np.where(count > 0, red, -np.inf)
     gap = np.diff(fix_t)
     dived = ((maxd >= rules.dive_depth_m) & (gap >= rules.min_dive_s)) | ((count == 0) & (gap > rules.max_surface_gap_s))

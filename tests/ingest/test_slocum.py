@@ -11,7 +11,8 @@ import pandas as pd
 import pytest
 
 from pipeline.errors import MissingCacheError
-from pipeline.ingest import ingest
+from pipeline.ingest import SurfacingRules, ingest
+from pipeline.ingest.build import label_surfacings
 from pipeline.ingest.files import CacheDir, find_cache_dirs, mission_from_name
 from tests.conftest import SLOCUM
 
@@ -234,3 +235,10 @@ def test_one_pass_read_equals_dbdreader_multidbd():
         g = np.argsort(got_t, kind="stable")
         np.testing.assert_array_equal(got_t[g], t[o])
         np.testing.assert_array_equal(got_v[g], v[o])
+
+
+def test_a_dive_after_the_last_fix_does_not_split_the_last_surfacing():
+    fix_t = np.array([0.0, 60.0, 4000.0, 4060.0])
+    depth_t = np.array([30.0, 1000.0, 2000.0, 4030.0, 5000.0])
+    depth_m = np.array([0.5, 40.0, 50.0, 0.3, 60.0])  # dive, surface (two fixes), dive again
+    assert label_surfacings(fix_t, depth_t, depth_m, SurfacingRules()).tolist() == [0, 0, 1, 1]
