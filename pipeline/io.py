@@ -67,6 +67,11 @@ def read_json(path: str | os.PathLike):
     return json.loads(Path(path).read_text())
 
 
+def digest_json(obj) -> str:
+    """Hex SHA-256 of ``obj`` as canonical (key-sorted) JSON."""
+    return hashlib.sha256(json.dumps(obj, sort_keys=True, default=str).encode()).hexdigest()
+
+
 def sha256_file(path: str | os.PathLike) -> str:
     """Hex SHA-256 of a file's contents, read in 1 MiB blocks."""
     h = hashlib.sha256()

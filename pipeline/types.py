@@ -19,12 +19,6 @@ OceanLocation = Literal["file", "glob", "directory", "opendap", "template", "syn
 Vtransform = Literal[1, 2]
 Vstretching = Literal[1, 2, 3, 4]
 
-#: Executor of the orchestration driver.
-SchedulerKind = Literal["sync", "threads", "local"]  # or "tcp://HOST:PORT"
-
-#: Stages the driver runs, in order.
-Stage = Literal["ingest", "fetch", "replay", "report", "export", "verify"]
-
 #: Kinds of input file ingest recognises.
 SourceKind = Literal["slocum", "dockserver", "mission_ma", "mission_mi", "cache"]
 

@@ -21,6 +21,14 @@ VERBS = (
 )
 
 
+def float_list(text: str) -> list[float]:
+    """argparse type of comma-separated numbers ("0,0.05,0.1")."""
+    try:
+        return [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}") from None
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="glider-replay",

@@ -5,14 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from pipeline.cli import float_list
 from pipeline.errors import ConfigError
-
-
-def _levels(text: str) -> list[float]:
-    try:
-        return [float(x) for x in text.split(",") if x.strip()]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"--model-error wants comma-separated m/s values, got {text!r}") from None
 
 
 def register(sub) -> None:
@@ -22,7 +16,7 @@ def register(sub) -> None:
                     "summary.md (median, mean, p90 surfacing error in m and per km, per level and aiming), "
                     "surfacings.parquet (every twin surfacing) and twin.png (error against model error).")
     p.add_argument("--scenario", required=True, metavar="NAME", help="scenario name or TOML file")
-    p.add_argument("--model-error", type=_levels, default=[0.0, 0.05, 0.1, 0.2, 0.3], metavar="E1,E2,...",
+    p.add_argument("--model-error", type=float_list, default=[0.0, 0.05, 0.1, 0.2, 0.3], metavar="E1,E2,...",
                    help="model-error RMS levels per component, m/s (default 0,0.05,0.1,0.2,0.3)")
     p.add_argument("--seed", type=int, default=None, metavar="N", help="noise seed (default: the scenario's seed)")
     p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output directory")

@@ -7,6 +7,7 @@ import argparse
 import json
 from dataclasses import replace
 
+from pipeline.cli import float_list
 from pipeline.config import UkfNoise
 from pipeline.errors import ConfigError
 
@@ -23,13 +24,6 @@ With --calibrate, fits the body-frame velocity process noise Q_v (x, y, z) to th
 the paper's ten semi-axes) for the given geometry and prints the fit."""
 
 
-def _floats(text: str) -> list[float]:
-    try:
-        return [float(v) for v in text.split(",") if v.strip()]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}") from None
-
-
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("ukf", help=HELP, description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--distance-m", type=float, default=2000.0, help="along-track distance to fly (m; default 2000)")
@@ -38,8 +32,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--speed-mps", type=float, default=0.75 / 3.6,
                    help="horizontal through-water speed (m/s; default 0.2083 = 0.75 km/h)")
     p.add_argument("--no-pressure", dest="pressure", action="store_false", help="attitude sensor only (paper Fig. 2)")
-    p.add_argument("--report-at", type=_floats, metavar="D1,D2,...", help="distances (m) of the ellipses")
-    p.add_argument("--q-v", type=_floats, metavar="QX,QY,QZ",
+    p.add_argument("--report-at", type=float_list, metavar="D1,D2,...", help="distances (m) of the ellipses")
+    p.add_argument("--q-v", type=float_list, metavar="QX,QY,QZ",
                    help="body-frame velocity process noise ((m/s)^2/s; default: the [ukf] defaults)")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.add_argument("--calibrate", action="store_true", help="fit Q_v to --targets (default: the paper's ellipses)")

@@ -214,12 +214,13 @@ def write_mcap(inp: MissionInputs, geom: MissionGeometry, path: Path) -> Written
             writer.write_metadata("provenance", provenance(inp) | {"arrow_scale_s": str(ARROW_SCALE_S)})
             ch = _Channels(ctx, inp.mission)
             n, done = 0, 0
+            sid = s["surfacing_id"].to_numpy()
+            fix_lat, fix_lon = s["gps_lat_deg"].to_numpy(float), s["gps_lon_deg"].to_numpy(float)
             for i in range(len(r) + 1):
                 for k in range(done, fix_cut[i]):
-                    row = end_row.get(int(s["surfacing_id"].iloc[k]))
+                    row = end_row.get(int(sid[k]))
                     cov = geom.covariance_enu_m2[row] if row is not None else None
-                    n += _fix(ch.fix["/gps/fix"], int(fix_ns[k]), float(s["gps_lat_deg"].iloc[k]),
-                              float(s["gps_lon_deg"].iloc[k]), cov)
+                    n += _fix(ch.fix["/gps/fix"], int(fix_ns[k]), float(fix_lat[k]), float(fix_lon[k]), cov)
                 done = max(done, fix_cut[i])
                 if i < len(r):
                     if i % CHUNK_SEGMENTS == 0:  # per-sample lists of the next chunk of segments only

@@ -225,9 +225,6 @@ class CacheDir:
                     except Exception:
                         target.unlink(missing_ok=True)  # an unreadable .ccc counts as missing
 
-    def has(self, cache_id: str) -> bool:
-        return (self.path / f"{cache_id.lower()}.cac").exists()
-
     def __enter__(self) -> CacheDir:
         return self
 

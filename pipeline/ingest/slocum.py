@@ -1,7 +1,8 @@
 """Slocum binaries through dbdreader: one pass over the files, only the sensors ingest needs.
 
 Every file is opened once with :class:`dbdreader.DBD` (which reads its header and sensor list)
-and read once with ``return_nans=True``, so that all sensors of a file share its record times.
+and read once with a single ``DBD.get`` of the sensors it has (raw DDMM positions, bad positions
+kept, so that the fix rules of :mod:`pipeline.ingest.build` can reject them with a reason).
 Files that cannot be read become rejects with the decoder's reason; files whose sensor-list
 cache is missing are collected (cache id -> files) for one :class:`MissingCacheError`.
 """

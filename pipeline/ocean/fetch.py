@@ -13,8 +13,6 @@ nothing. Segments outside the source get ``OutsideTemporalCoverageError`` /
 
 from __future__ import annotations
 
-import hashlib
-import json
 import re
 from collections.abc import Collection
 from dataclasses import dataclass, field
@@ -96,7 +94,7 @@ def _points(seg: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _key(*parts) -> str:
-    return hashlib.sha256(json.dumps(parts, sort_keys=True, default=str).encode()).hexdigest()[:16]
+    return io.digest_json(parts)[:16]
 
 
 def _safe(name: str) -> str:

@@ -159,22 +159,22 @@ def replay_segments(seg: pd.DataFrame, ocean: OceanReader | None, params: Replay
 
     # predicted surfacing towards A_glider, and the A_ocean track, in one flight
     fg = np.nonzero(use & np.isfinite(gl_lat))[0]
-    fo = np.nonzero(use & np.isfinite(aim.lat_deg))[0]
-    both_idx = np.concatenate([fg, fo])
+    fo_idx = np.nonzero(use & np.isfinite(aim.lat_deg))[0]
+    both_idx = np.concatenate([fg, fo_idx])
     pg_lat, pg_lon, pg_miss = nan.copy(), nan.copy(), nan.copy()
     pg_outside = np.zeros(n, dtype=bool)
     tracks = empty_frame(TRACKS)
     if both_idx.size:
-        dur = np.concatenate([flight_time_s(r_g[fg], params, depth[fg], pitch[fg], speed[fg]), aim.flight_time_s[fo]])
-        flight = fly(la[both_idx], lo[both_idx], np.concatenate([b_g[fg], b_o[fo]]), dur, t0[both_idx], ocean,
+        dur = np.concatenate([flight_time_s(r_g[fg], params, depth[fg], pitch[fg], speed[fg]), aim.flight_time_s[fo_idx]])
+        flight = fly(la[both_idx], lo[both_idx], np.concatenate([b_g[fg], b_o[fo_idx]]), dur, t0[both_idx], ocean,
                      speed_mps=speed[both_idx], pitch_deg=pitch[both_idx], max_depth_m=depth[both_idx],
                      time_step_s=params.time_step_s, track=True)
         m = fg.size
         pg_lat[fg], pg_lon[fg] = flight.end_lat_deg[:m], flight.end_lon_deg[:m]
         pg_miss[fg] = geo.inverse(pg_lat[fg], pg_lon[fg], wa[fg], wo[fg])[0]
         pg_outside[fg] = ~flight.inside[:m]
-        if fo.size:
-            tracks = _tracks(seg.iloc[fo], flight, m, params.time_step_s)
+        if fo_idx.size:
+            tracks = _tracks(seg.iloc[fo_idx], flight, m, params.time_step_s)
 
     heading = seg["heading_deg"].to_numpy(float)
     out = seg[SEGMENTS.names].copy()

@@ -6,22 +6,24 @@ from pathlib import Path
 
 import pandas as pd
 
+from pipeline.config import UkfNoise
 from pipeline.errors import ReplayError
 from pipeline.io import read_table
 from pipeline.log import get_logger
 from pipeline.reports.tables import tables, write_tables
+from pipeline.schema import REPLAY
 
 log = get_logger(__name__)
 
 __all__ = ["report", "tables"]
 
 
-def report(deployment_dir: Path) -> list[Path]:
+def report(deployment_dir: Path, noise: UkfNoise = UkfNoise()) -> list[Path]:
     """Tables and figures of every replayed mission of a deployment.
 
     Reads ``DIR/<dep>/replay/<mission>.parquet`` (+ ``.tracks.parquet``), writes
     ``DIR/<dep>/reports/tables.{csv,md,tex}`` and ``reports/figures/*.png`` (with the UKF
-    figures of :mod:`pipeline.reports.ukf_figures` when that module is present).
+    figures of :mod:`pipeline.reports.ukf_figures` for the deployment's UKF ``noise``).
 
     Returns
     -------
@@ -29,6 +31,7 @@ def report(deployment_dir: Path) -> list[Path]:
         The files written.
     """
     from pipeline.reports.figures import figures  # matplotlib only when figures are made
+    from pipeline.reports.ukf_figures import ukf_figures
 
     deployment_dir = Path(deployment_dir)
     replay_dir = deployment_dir / "replay"
@@ -36,17 +39,18 @@ def report(deployment_dir: Path) -> list[Path]:
     if not files:
         raise ReplayError(f"{replay_dir}: no replay/<mission>.parquet files; run the replay stage first "
                           f"(python -m pipeline replay {deployment_dir})")
-    replay_df = pd.concat([read_table(p) for p in files], ignore_index=True)
+    frames = [read_table(p) for p in files]
+    for p, df in zip(files, frames):
+        missing = [c for c in REPLAY.names if c not in df.columns]
+        if missing:
+            raise ReplayError(f"{p}: columns {missing} missing (written by an older version?); re-run "
+                              f"the replay stage (python -m pipeline replay {deployment_dir})")
+    replay_df = pd.concat(frames, ignore_index=True)
     tracks = {p.name[: -len(".tracks.parquet")]: read_table(p) for p in replay_dir.glob("*.tracks.parquet")}
     sources = ", ".join(sorted({f"{s}{' (synthetic)' if syn else ''}" for s, syn in
                                 zip(replay_df["ocean_source"], replay_df["ocean_synthetic"]) if s})) or "none"
     out_dir = deployment_dir / "reports"
     paths = write_tables(tables(replay_df), out_dir, sources)
     paths += figures(replay_df, tracks, out_dir / "figures")
-    try:
-        from pipeline.reports.ukf_figures import ukf_figures
-    except ImportError:
-        log.warning("pipeline.reports.ukf_figures not available: UKF figures skipped")
-    else:
-        paths += list(ukf_figures(out_dir / "figures"))
+    paths += list(ukf_figures(out_dir / "figures", noise))
     return paths

@@ -22,6 +22,7 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
+from pipeline.io import digest_json as digest
 from pipeline.io import read_json, sha256_file, write_json
 
 PACKAGE = Path(__file__).resolve().parents[1]
@@ -51,10 +52,6 @@ STAGE_TOOLS: dict[str, tuple[str, ...]] = {
 }
 MANIFEST_VERSION = 1
 
-
-def digest(obj: Any) -> str:
-    """SHA-256 of ``obj`` as canonical (key-sorted) JSON."""
-    return hashlib.sha256(json.dumps(obj, sort_keys=True, default=str).encode()).hexdigest()
 
 
 @functools.cache

@@ -155,6 +155,8 @@ def params(stage: str, dep: Deployment) -> dict[str, Any]:
         return {"ocean": dep.ocean.to_dict(), "cache": str(dep.ocean_cache)}
     if stage == "replay":
         return {"replay": dep.replay.to_dict()}
+    if stage == "report":  # the UKF figures
+        return {"ukf": dep.replay.to_dict()["ukf"]}
     return {}
 
 
@@ -209,6 +211,6 @@ def run_deployment_stage(stage: str, dep: Deployment, sources: tuple[Path, ...] 
     elif stage == "report":
         from pipeline.reports import report
 
-        report(d)
+        report(d, dep.replay.ukf)
     else:
         raise ValueError(f"unknown deployment stage {stage!r}")

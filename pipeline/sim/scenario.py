@@ -156,7 +156,7 @@ def _utc(text: str, where: str) -> np.datetime64:
     t = text.strip()
     if t.endswith("Z"):
         t = t[:-1]
-    elif "+" in t[10:]:
+    elif re.search(r"[+-]\d\d:?\d\d$", t[10:]):
         raise ConfigError(f"{where}: give times in UTC ('...Z'), got {text!r}")
     try:
         return np.datetime64(t, "ns")

@@ -115,3 +115,16 @@ def test_ocean_sample_command(tmp_path, capsys):
     pts.drop(columns="depth_m").to_csv(src, index=False)
     assert cli_main(["ocean-sample", str(ROMS / "txla_subset_61x61.nc"), str(src), str(out)]) == 2
     assert "missing column(s) ['depth_m']" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("text, words", [
+    ("time_utc,lat_deg,lon_deg,depth_m\n2009-11-19T13:00Z,north,-93.0,3\n", "must be numbers"),
+    ('time_utc,lat_deg\n"2009-11-19,28.5\n', "not a readable CSV"),
+])
+def test_ocean_sample_bad_points_are_clear_errors(tmp_path, capsys, text, words):
+    src = tmp_path / "pts.csv"
+    src.write_text(text)
+    assert cli_main(["ocean-sample", str(ROMS / "txla_subset_61x61.nc"), str(src), str(tmp_path / "o.csv")]) == 2
+    err = capsys.readouterr().err
+    assert words in err and str(src) in err and "Traceback" not in err
+    assert not (tmp_path / "o.csv").exists()

@@ -4,7 +4,6 @@ deployments), replay both aims on every segment, and report the tables."""
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
@@ -76,8 +75,6 @@ def test_chain_on_a_real_deployment(shared_data, tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.skipif(os.environ.get("GLIDER_REPLAY_SLOW") != "1",
-                    reason="15-60 s per deployment, about 4 min in all; set GLIDER_REPLAY_SLOW=1")
 @pytest.mark.parametrize("name", GUTILS)
 def test_chain_on_every_real_deployment(shared_data, tmp_path, name):
     dep, seg, rows = _chain(shared_data, name, tmp_path, ReplayParams())
