@@ -12,18 +12,20 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from pipeline.io import atomic_path  # noqa: E402
+from pipeline.reports.png import content_key, save_png, up_to_date  # noqa: E402
 from pipeline.reports.tables import SURFACING, TABLES, differences, exclusions  # noqa: E402
 
+DPI = 110
 
-def _save(fig, path: Path) -> Path:
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=110)
-    plt.close(fig)
+
+def _keyed(path: Path, key: str, draw) -> Path:
+    """Draw and save ``path`` unless it already holds the figure of ``key``."""
+    if not up_to_date(path, key):
+        save_png(draw(), path, key, DPI)
     return path
 
 
-def mission_map(rows: pd.DataFrame, tracks: pd.DataFrame | None, path: Path) -> Path:
+def mission_map(rows: pd.DataFrame, tracks: pd.DataFrame | None):
     """Map of one mission: fixes, waypoints, both aim points, predicted surfacings, replayed tracks.
 
     Longitude is scaled by cos(latitude) so that distances are true in both directions.
@@ -55,10 +57,10 @@ def mission_map(rows: pd.DataFrame, tracks: pd.DataFrame | None, path: Path) -> 
     ax.set_title(f"{rows['mission'].iloc[0] if len(rows) else ''}: ocean {source}{synthetic}", fontsize=10)
     ax.legend(fontsize=7, loc="best")
     ax.grid(alpha=0.3)
-    return _save(fig, path)
+    return fig
 
 
-def histograms(replay_df: pd.DataFrame, path: Path) -> Path:
+def histograms(replay_df: pd.DataFrame):
     """Histograms of the range and bearing differences of Tables 1-3 (included rows only)."""
     fig, axes = plt.subplots(2, 3, figsize=(12, 6.5))
     for j, (table, (x, y, title)) in enumerate(TABLES.items()):
@@ -75,10 +77,10 @@ def histograms(replay_df: pd.DataFrame, path: Path) -> Path:
     axes[1, 0].set_ylabel("segments")
     fig.suptitle("; ".join(f"{k}: {v[2].split(': ')[1]}" for k, v in TABLES.items()), fontsize=8)
     fig.tight_layout()
-    return _save(fig, path)
+    return fig
 
 
-def surfacing_error(replay_df: pd.DataFrame, path: Path) -> Path:
+def surfacing_error(replay_df: pd.DataFrame):
     """Actual surfacing error |fix - W| against the segment length |W - L|, per mission."""
     keep = exclusions(replay_df, (SURFACING,)).to_numpy(object) == ""
     df = replay_df[keep]
@@ -90,14 +92,19 @@ def surfacing_error(replay_df: pd.DataFrame, path: Path) -> Path:
     ax.grid(alpha=0.3)
     if len(df) and df["mission"].nunique() <= 12:
         ax.legend(fontsize=7)
-    return _save(fig, path)
+    return fig
 
 
 def figures(replay_df: pd.DataFrame, tracks: dict[str, pd.DataFrame], out_dir: Path) -> list[Path]:
     """Write ``map_<mission>.png``, ``histograms.png`` and ``surfacing_error.png`` into ``out_dir``."""
     out_dir = Path(out_dir)
-    paths = [mission_map(rows, tracks.get(str(mission)), out_dir / f"map_{mission}.png")
-             for mission, rows in replay_df.groupby("mission", sort=True)]
-    paths.append(histograms(replay_df, out_dir / "histograms.png"))
-    paths.append(surfacing_error(replay_df, out_dir / "surfacing_error.png"))
+    paths = []
+    for mission, rows in replay_df.groupby("mission", sort=True):  # an unchanged mission keeps its map
+        track = tracks.get(str(mission))
+        path = out_dir / f"map_{mission}.png"
+        key = content_key(path.name, rows, track if track is not None else "no track")
+        paths.append(_keyed(path, key, lambda: mission_map(rows, track)))
+    key = content_key("deployment", replay_df)
+    paths.append(_keyed(out_dir / "histograms.png", key, lambda: histograms(replay_df)))
+    paths.append(_keyed(out_dir / "surfacing_error.png", key, lambda: surfacing_error(replay_df)))
     return paths

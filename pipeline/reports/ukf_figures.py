@@ -3,6 +3,7 @@ with the dead-reckoning UKF's 3-sigma ellipses (attitude only; attitude + pressu
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import matplotlib
@@ -12,8 +13,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.patches import Ellipse as EllipsePatch  # noqa: E402
 
 from pipeline.config import UkfNoise  # noqa: E402
-from pipeline.io import atomic_path  # noqa: E402
-from pipeline.replay.ukf import Ellipse, dead_reckoning_ellipses  # noqa: E402
+from pipeline.reports.png import content_key, save_png, up_to_date  # noqa: E402
 
 #: (file stem, pressure, report distances (m), title) of each figure
 FIGURES = (
@@ -22,8 +22,9 @@ FIGURES = (
 )
 
 
-def _plot(path: Path, ellipses: list[Ellipse], title: str, subtitle: str) -> Path:
-    """Top view, track heading east from the origin: x east (m), y north (m)."""
+def _plot(ellipses: list, title: str, subtitle: str):
+    """Top view of :class:`pipeline.replay.ukf.Ellipse` s, track heading east from the origin:
+    x east (m), y north (m)."""
     fig, ax = plt.subplots(figsize=(8.0, 5.0), dpi=120)
     end = max(e.distance_m for e in ellipses)
     ax.plot([0.0, end], [0.0, 0.0], color="tab:blue", lw=1.5, label="trajectory")
@@ -45,10 +46,7 @@ def _plot(path: Path, ellipses: list[Ellipse], title: str, subtitle: str) -> Pat
     ax.set_title(f"{title}\n{subtitle}", fontsize=9)
     ax.grid(True, lw=0.3)
     ax.legend(loc="lower left", fontsize=7)
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png")
-    plt.close(fig)
-    return path
+    return fig
 
 
 def ukf_figures(out_dir: Path, noise: UkfNoise = UkfNoise()) -> list[Path]:
@@ -70,6 +68,12 @@ def ukf_figures(out_dir: Path, noise: UkfNoise = UkfNoise()) -> list[Path]:
     subtitle = "2 km straight segment, 60 m yos at 26 deg, 0.75 km/h; dead-reckoning UKF (docs/ukf.md)"
     paths = []
     for stem, pressure, distances, title in FIGURES:
-        ellipses = dead_reckoning_ellipses(distances, noise=noise, pressure=pressure)
-        paths.append(_plot(out_dir / f"{stem}.png", ellipses, title, subtitle))
+        path = out_dir / f"{stem}.png"
+        key = content_key(stem, dataclasses.asdict(noise))
+        if not up_to_date(path, key):  # the same noise model draws the same figure
+            from pipeline.replay.ukf import dead_reckoning_ellipses  # the filter only when drawing
+
+            ellipses = dead_reckoning_ellipses(distances, noise=noise, pressure=pressure)
+            save_png(_plot(ellipses, title, subtitle), path, key, dpi=120)
+        paths.append(path)
     return paths

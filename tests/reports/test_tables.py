@@ -137,3 +137,22 @@ def test_report_writes_tables_and_figures(tmp_path):
 def test_report_without_replay_raises(tmp_path):
     with pytest.raises(ReplayError, match="run the replay stage"):
         report(tmp_path)
+
+
+def test_report_redraws_only_the_figures_whose_inputs_changed(tmp_path):
+    df = _replay_rows()
+    dep = tmp_path / "t"
+    for mission, part in df.groupby("mission"):
+        write_table(part, dep / "replay" / f"{mission}.parquet", REPLAY.schema)
+    figs = dep / "reports" / "figures"
+    report(dep)
+    before = {p.name: p.stat().st_mtime_ns for p in figs.glob("*.png")}
+    report(dep)  # nothing changed: no figure is rewritten
+    assert {p.name: p.stat().st_mtime_ns for p in figs.glob("*.png")} == before
+    changed = df[df["mission"] == "g-2016-260-1"].copy()
+    changed.loc[changed.index[0], "actual_error_m"] += 10.0
+    write_table(changed, dep / "replay" / "g-2016-260-1.parquet", REPLAY.schema)
+    report(dep)
+    after = {p.name: p.stat().st_mtime_ns for p in figs.glob("*.png")}
+    redrawn = {n for n in after if after[n] != before[n]}
+    assert redrawn == {"map_g-2016-260-1.png", "histograms.png", "surfacing_error.png"}

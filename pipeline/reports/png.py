@@ -1,0 +1,51 @@
+"""PNG figures keyed by their content: a figure whose inputs (data, parameters, plotting code)
+are unchanged is not drawn again, so a one-mission re-run redraws only that mission's map."""
+
+from __future__ import annotations
+
+import functools
+from pathlib import Path
+
+import pandas as pd
+from PIL import Image
+
+from pipeline.io import atomic_path, digest_json
+
+#: PNG text field holding the content key
+KEY_FIELD = "glider-replay-key"
+_CODE = (Path(__file__).resolve().parent, Path(__file__).resolve().parents[1] / "replay" / "ukf")
+
+
+@functools.cache
+def _code_digest() -> str:
+    files = sorted(p for d in _CODE for p in d.glob("*.py"))
+    return digest_json([[p.name, p.read_text()] for p in files])
+
+
+def content_key(*parts) -> str:
+    """Key of a figure: its inputs (DataFrames by content, anything else as JSON) and the code
+    that draws it (the reports and UKF packages)."""
+    def canon(x):
+        if isinstance(x, pd.DataFrame):
+            return digest_json(pd.util.hash_pandas_object(x, index=False).astype(str).tolist())
+        return x
+    return digest_json([_code_digest(), [canon(p) for p in parts]])
+
+
+def up_to_date(path: Path, key: str) -> bool:
+    """True when ``path`` is a PNG written by :func:`save_png` with ``key``."""
+    try:
+        with Image.open(path) as im:
+            return im.text.get(KEY_FIELD) == key
+    except (OSError, ValueError, AttributeError):
+        return False
+
+
+def save_png(fig, path: Path, key: str, dpi: float | None = None) -> Path:
+    """Save ``fig`` atomically as PNG with its content key, and close it."""
+    import matplotlib.pyplot as plt
+
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=dpi, metadata={KEY_FIELD: key})
+    plt.close(fig)
+    return path
