@@ -9,10 +9,18 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+import pandas as pd
 import pyarrow as pa
 
 UTC = pa.timestamp("ns", tz="UTC")
 F64, I32, I64, STR, BOOL = pa.float64(), pa.int32(), pa.int64(), pa.string(), pa.bool_()
+
+
+def utc_ns(values) -> np.ndarray:
+    """UTC times (a tz-aware or naive-UTC column, or ISO 8601 strings) as naive numpy
+    datetime64[ns] in UTC, the form the samplers and writers take."""
+    return pd.to_datetime(pd.Series(values), utc=True).dt.tz_localize(None).to_numpy("datetime64[ns]")
 
 
 @dataclass(frozen=True)
@@ -221,6 +229,23 @@ TRACKS = Table(
     ),
 )
 
+REPORT_TABLES = Table(
+    "report_tables",
+    "reports/tables.csv",
+    "The paper's Tables 1-3 (and the surfacing error) per mission and for the deployment, long format "
+    "(docs/statistics.md).",
+    (
+        Col("scope", STR, "", "mission id, or 'deployment'"),
+        Col("table", STR, "", "table1 | table2 | table3 | surfacing_error | heading_offset"),
+        Col("statistic", STR, "", "median | min | max | mean | std | n | excluded_<reason>; surfacing_error "
+                                  "also <stat>_per_km and n_segments"),
+        Col("range_m", F64, "m", "statistic of the signed range difference, or of the surfacing error (m; m/km "
+                                 "for *_per_km); a count for n / excluded_*; NaN for heading_offset"),
+        Col("bearing_deg", F64, "deg", "statistic of the bearing difference wrapped to [-180, 180), or of the "
+                                       "heading offset; a count for n / excluded_*; NaN for surfacing_error"),
+    ),
+)
+
 TRUTH = Table(
     "truth", "truth.parquet",
     "Simulator ground truth, one row per surfacing of a virtual glider (synthetic).",
@@ -284,7 +309,7 @@ TWIN = Table(
     ),
 )
 
-TABLES: tuple[Table, ...] = (SURFACINGS, SEGMENTS, REJECTS, SENSORS, WAYPOINTS, SETTINGS, REPLAY, TRACKS, TRUTH, TWIN)
+TABLES: tuple[Table, ...] = (SURFACINGS, SEGMENTS, REJECTS, SENSORS, WAYPOINTS, SETTINGS, REPLAY, TRACKS, REPORT_TABLES, TRUTH, TWIN)
 
 
 def empty_frame(table: Table):

@@ -84,14 +84,6 @@ class MissionGeometry:
     aim_bearing_difference_deg: np.ndarray
 
 
-def utc_ns(values: pd.Series) -> np.ndarray:
-    """UTC times of a column (tz-aware or naive UTC) as numpy datetime64[ns]."""
-    s = pd.Series(values)
-    if isinstance(s.dtype, pd.DatetimeTZDtype):
-        s = s.dt.tz_convert("UTC").dt.tz_localize(None)
-    return s.to_numpy().astype("datetime64[ns]")
-
-
 def replay_missions(deployment_dir: Path) -> list[str]:
     """Missions with a replay table under ``deployment_dir/replay/``, sorted."""
     files = sorted(Path(deployment_dir, "replay").glob("*.parquet"))

@@ -26,8 +26,9 @@ from foxglove.messages import (
     Quaternion, SceneEntity, SceneUpdate, SpherePrimitive, Timestamp, Vector3,
 )
 
-from pipeline.export.frames import ARROW_SCALE_S, MissionGeometry, MissionInputs, Written, provenance, utc_ns
+from pipeline.export.frames import ARROW_SCALE_S, MissionGeometry, MissionInputs, Written, provenance
 from pipeline.io import atomic_path
+from pipeline.schema import utc_ns
 
 #: JSON schema of the per-segment aim diagnostics (topic /aim/diagnostics)
 AIM_FIELDS = (

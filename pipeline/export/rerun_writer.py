@@ -18,8 +18,9 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from pipeline.export.frames import MissionGeometry, MissionInputs, Written, provenance, utc_ns
+from pipeline.export.frames import MissionGeometry, MissionInputs, Written, provenance
 from pipeline.io import atomic_path
+from pipeline.schema import utc_ns
 
 #: initial web-map zoom level (~19 m per pixel at 33 deg N: a 2 km leg spans ~100 pixels)
 MAP_ZOOM = 13.0

@@ -31,6 +31,7 @@ from pipeline.ocean import zoo
 from pipeline.ocean.generator import write_roms
 from pipeline.ocean.gridded import GriddedReader
 from pipeline.ocean.source import is_remote, open_dataset, open_reader, reader_from_dataset, source_paths, with_retries
+from pipeline.schema import utc_ns
 
 log = get_logger(__name__)
 
@@ -72,10 +73,6 @@ def mission_segments(deployment_dir: Path, missions: Collection[str] | None = No
     return out
 
 
-def _utc(series) -> np.ndarray:
-    return pd.to_datetime(series, utc=True).dt.tz_localize(None).to_numpy("datetime64[ns]")
-
-
 def _positions(seg: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
     """(n, 3) latitudes and longitudes of L, W and the end fix; W is NaN where it lies farther than
     MAX_WAYPOINT_RANGE_M from L (a bogus goal must not blow up the subset's box)."""
@@ -104,7 +101,7 @@ def _safe(name: str) -> str:
 
 def _coverage_status(reader: GriddedReader, seg: pd.DataFrame) -> list[dict]:
     """Per segment: ok, or the NotCoveredError subclass that applies (vectorised over segments)."""
-    t0, t1 = _utc(seg["start_time_utc"]), _utc(seg["end_time_utc"])
+    t0, t1 = utc_ns(seg["start_time_utc"]), utc_ns(seg["end_time_utc"])
     late = np.isnat(t0) | np.isnat(t1) | (t0 < reader.times[0]) | (t1 > reader.times[-1])
     lat, lon = _positions(seg)
     fin = np.isfinite(lat) & np.isfinite(lon)
@@ -190,7 +187,7 @@ def _synthetic(spec: OceanSourceSpec, seg: pd.DataFrame, cache_dir: Path, missio
     m = float(opts.get("margin_deg", max(spec.margin_deg, SYNTHETIC_MARGIN_DEG)))
     pad = np.timedelta64(int(float(opts.get("time_pad_h", SYNTHETIC_TIME_PAD_H)) * 3600), "s")
     lat_range, lon_range = (lat.min() - m, lat.max() + m), (lon.min() - m, lon.max() + m)
-    t0, t1 = _utc(seg["start_time_utc"]).min(), _utc(seg["end_time_utc"]).max()
+    t0, t1 = utc_ns(seg["start_time_utc"]).min(), utc_ns(seg["end_time_utc"]).max()
     hour = np.timedelta64(1, "h")
     times = np.arange(t0.astype("datetime64[h]") - hour, (t1 + pad).astype("datetime64[h]") + 2 * hour, hour)
     gen = {k: opts[k] for k in ("resolution_m", "n_levels", "vtransform", "vstretching", "angle_deg",
@@ -207,7 +204,7 @@ def _synthetic(spec: OceanSourceSpec, seg: pd.DataFrame, cache_dir: Path, missio
 
 
 def _fetch_real(spec: OceanSourceSpec, seg: pd.DataFrame, cache_dir: Path, mission: str):
-    t0, t1 = _utc(seg["start_time_utc"]).min(), _utc(seg["end_time_utc"]).max()
+    t0, t1 = utc_ns(seg["start_time_utc"]).min(), utc_ns(seg["end_time_utc"]).max()
     if spec.location == "template":
         step_s = int(round(spec.template_step_h * 3600))
         s0 = (t0.astype("datetime64[s]").astype(np.int64) // step_s - 1) * step_s
@@ -227,7 +224,7 @@ def _fetch_real(spec: OceanSourceSpec, seg: pd.DataFrame, cache_dir: Path, missi
     if covered.empty:
         return None, False, status, paths
     lat, lon = _points(covered)
-    c0, c1 = _utc(covered["start_time_utc"]).min(), _utc(covered["end_time_utc"]).max()
+    c0, c1 = utc_ns(covered["start_time_utc"]).min(), utc_ns(covered["end_time_utc"]).max()
     k0 = int(np.searchsorted(reader.times, c0, side="right")) - 1
     k1 = int(np.searchsorted(reader.times, c1, side="left"))
     box = _index_box(reader, lat, lon, spec.margin_deg)

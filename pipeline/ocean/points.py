@@ -10,6 +10,7 @@ from pipeline.errors import ConfigError
 from pipeline.io import atomic_path
 from pipeline.ocean.base import Sample
 from pipeline.ocean.source import open_reader, spec_from_argument
+from pipeline.schema import utc_ns
 from pipeline.types import OceanKind
 
 #: columns POINTS.csv must have
@@ -41,7 +42,7 @@ def sample_csv(source: str, points: Path, out: Path, kind: OceanKind | None = No
     if missing:
         raise ConfigError(f"{points}: missing column(s) {missing}; need {', '.join(COLUMNS)}")
     try:
-        times = pd.to_datetime(df["time_utc"], utc=True).dt.tz_localize(None).to_numpy("datetime64[ns]")
+        times = utc_ns(df["time_utc"])
     except (ValueError, TypeError) as exc:
         raise ConfigError(f"{points}: time_utc must be ISO 8601 times ({exc})") from exc
     try:

@@ -13,6 +13,7 @@ import pandas as pd
 
 from pipeline import geo
 from pipeline.io import atomic_path
+from pipeline.schema import REPORT_TABLES
 
 #: table -> (X, Y, title): X and Y name the replay columns range_<x>_m / bearing_<x>_deg
 TABLES: dict[str, tuple[str, str, str]] = {
@@ -36,7 +37,7 @@ _EXCLUDE: dict[str, tuple[str, ...]] = {
 #: a row left out for several reasons counts under the first of them in this order
 _PRIORITY = ("no_start_fix", "no_waypoint", "no_end_fix", "wpt_out_of_reach", "outside_ocean", "not_converged",
              "no_current_estimate", "no_onboard_solution")
-COLUMNS = ["scope", "table", "statistic", "range_m", "bearing_deg"]
+COLUMNS = REPORT_TABLES.names
 
 
 def differences(replay_df: pd.DataFrame, table: str) -> tuple[np.ndarray, np.ndarray]:

@@ -9,7 +9,7 @@ import pytest
 from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
 
-from pipeline.export.frames import utc_ns
+from pipeline.schema import utc_ns
 
 TOPICS = {
     "/gps/fix": "foxglove.LocationFix", "/mission/waypoint": "foxglove.LocationFix",

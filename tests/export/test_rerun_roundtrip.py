@@ -6,7 +6,7 @@ import numpy as np
 import pyarrow as pa
 from rerun.chunk import RrdReader
 
-from pipeline.export.frames import utc_ns
+from pipeline.schema import utc_ns
 
 
 def _latlon(table: pa.Table, column: str) -> np.ndarray:
