@@ -22,6 +22,7 @@ Vstretching = Literal[1, 2, 3, 4]
 #: Kinds of input file ingest recognises.
 SourceKind = Literal["slocum", "dockserver", "mission_ma", "mission_mi", "cache"]
 
-#: Why a sample of an ocean field is NaN (0 = valid).
-SampleReason = Literal["ok", "land", "outside_time", "outside_space", "below_bottom"]
+#: Why a sample of an ocean field is NaN (0 = valid). ``outside_depth``: below the deepest level
+#: of a fetched subset whose deeper levels were left out (the source has them: fetch deeper).
+SampleReason = Literal["ok", "land", "outside_time", "outside_space", "below_bottom", "outside_depth"]
 SAMPLE_REASONS: tuple[str, ...] = get_args(SampleReason)

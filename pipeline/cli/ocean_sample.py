@@ -11,7 +11,7 @@ def register(sub) -> None:
         "ocean-sample", help="sample an ocean source's currents at the points of a CSV file",
         description="Reads POINTS.csv with columns time_utc (ISO 8601, UTC), lat_deg, lon_deg, depth_m (positive "
                     "down) and the ocean SOURCE; writes OUT.csv: the same rows plus u_east_mps, v_north_mps (m/s; "
-                    "empty where not covered) and reason (ok, land, outside_time, outside_space, below_bottom).")
+                    "empty where not covered) and reason (ok, land, outside_time, outside_space, below_bottom, outside_depth).")
     p.add_argument("source", metavar="SOURCE", help="catalog/ocean/*.toml, a NetCDF file, glob, directory or URL")
     p.add_argument("points", type=Path, metavar="POINTS.csv")
     p.add_argument("out", type=Path, metavar="OUT.csv")

@@ -15,7 +15,9 @@ import numpy as np
 from pipeline.types import SAMPLE_REASONS
 
 #: reason codes of :class:`Sample` (index into ``SAMPLE_REASONS``)
-OK, LAND, OUTSIDE_TIME, OUTSIDE_SPACE, BELOW_BOTTOM = range(len(SAMPLE_REASONS))
+OK, LAND, OUTSIDE_TIME, OUTSIDE_SPACE, BELOW_BOTTOM, OUTSIDE_DEPTH = range(len(SAMPLE_REASONS))
+#: attribute of a fetched subset: how many of the source's deepest levels it leaves out (0: none)
+LEVELS_CUT_ATTR = "glider_replay_levels_cut"
 
 
 @dataclass(frozen=True)
@@ -35,7 +37,7 @@ class Coverage:
 @dataclass(frozen=True)
 class Sample:
     """Currents at sample points. ``u_east_mps`` / ``v_north_mps`` are NaN where ``reason`` != OK;
-    ``reason`` holds codes OK, LAND, OUTSIDE_TIME, OUTSIDE_SPACE, BELOW_BOTTOM."""
+    ``reason`` holds codes OK, LAND, OUTSIDE_TIME, OUTSIDE_SPACE, BELOW_BOTTOM, OUTSIDE_DEPTH."""
 
     u_east_mps: np.ndarray
     v_north_mps: np.ndarray

@@ -3,8 +3,11 @@
 For every mission (its ``segments.parquet`` from ingest) the request is: the snapshots from one
 at or before the first segment's start through one at or after the last segment's end, the
 bounding box of the segments' start, waypoint and end positions plus ``spec.margin_deg``, and
-depths from the surface to below the deepest dive (depth-level products; ROMS keeps all
-s-levels). The subset is written once as NetCDF to ``cache_dir/<source>-<key>.nc`` (key: sha256
+depths from the surface to below the deepest dive: depth levels down to the first one at or below
+it; ROMS s-levels down to one below the level that lies at or below it in every water column of
+the box (all levels where a column is shallower, or where a segment's dive depth is unknown). A
+subset that leaves out deeper levels says so (``glider_replay_levels_cut``) and samples below
+them as ``outside_depth``. The subset is written once as NetCDF to ``cache_dir/<source>-<key>.nc`` (key: sha256
 of source, variables, box, times and depths) and described in ``deployment_dir/ocean/<mission>.json``
 (what, from where, coverage, sha256, per-segment coverage). A re-run with the same request reads
 nothing. Segments outside the source get ``OutsideTemporalCoverageError`` /
@@ -28,9 +31,11 @@ from pipeline.config import MAX_WAYPOINT_RANGE_M, OceanSourceSpec
 from pipeline.errors import ConfigError, NotCoveredError, OutsideSpatialCoverageError, OutsideTemporalCoverageError
 from pipeline.log import get_logger
 from pipeline.ocean import zoo
+from pipeline.ocean.base import LEVELS_CUT_ATTR
 from pipeline.ocean.generator import write_roms
-from pipeline.ocean.gridded import GriddedReader
+from pipeline.ocean.gridded import GriddedReader, Sigma
 from pipeline.ocean.source import is_remote, open_dataset, open_reader, reader_from_dataset, source_paths, with_retries
+from pipeline.ocean.vertical import z_levels
 from pipeline.schema import utc_ns
 
 log = get_logger(__name__)
@@ -140,7 +145,12 @@ def _isel(ds: xr.Dataset, reader: GriddedReader, kind: str, box, k0: int, k1: in
         sl = {"ocean_time": slice(k0, k1 + 1), "eta_rho": slice(j0, j1 + 1), "xi_rho": slice(i0, i1 + 1),
               "eta_u": slice(j0, j1 + 1), "xi_u": slice(i0, i1), "eta_v": slice(j0, j1), "xi_v": slice(i0, i1 + 1)}
         keep = [v for v in _ROMS_VARS if v in ds.variables]
-        return ds[keep].isel({d: s for d, s in sl.items() if d in ds.dims}), keep
+        sub = ds[keep].isel({d: s for d, s in sl.items() if d in ds.dims})
+        cut = _roms_levels_cut(sub, reader, box, max_depth_m)
+        if cut:
+            sub = sub.isel({d: slice(cut, None) for d in ("s_rho", "s_w") if d in sub.dims})
+            sub.attrs[LEVELS_CUT_ATTR] = cut
+        return sub, keep
     un, vn = reader.attrs["variables"]
     dims = reader.attrs["dims"]
     sl = {dims["time"]: slice(k0, k1 + 1), dims["y"]: slice(j0, j1 + 1), dims["x"]: slice(i0, i1 + 1)}
@@ -151,7 +161,31 @@ def _isel(ds: xr.Dataset, reader: GriddedReader, kind: str, box, k0: int, k1: in
         values = np.abs(np.asarray(ds[depth_name].values, float))
         sl[dims["depth"]] = slice(0, n_keep) if values[0] <= values[-1] else slice(levels.size - n_keep, None)
     keep = [un, vn] + [c for c in reader.attrs["coords"] if c is not None]
-    return ds[list(dict.fromkeys(keep))].isel(sl), keep
+    sub = ds[list(dict.fromkeys(keep))].isel(sl)
+    if levels is not None and dims["depth"] in sl and n_keep < levels.size:
+        sub.attrs[LEVELS_CUT_ATTR] = levels.size - n_keep
+    return sub, keep
+
+
+def _roms_levels_cut(sub: xr.Dataset, reader: GriddedReader, box, max_depth_m: float) -> int:
+    """How many of the deepest s-levels a ROMS subset (``sub``: box and times selected) can leave
+    out. Kept: in every water column of the box, the levels down to the first one at or below
+    ``max_depth_m`` (m) under the lowest free surface of the times, and one more (the sampler
+    interpolates between columns). 0 where a column is shallower than ``max_depth_m``, the depth
+    is unknown (inf), or the file lacks ``s_rho``/``Cs_r`` (the subset must carry its levels)."""
+    vert = reader.vertical
+    if (not isinstance(vert, Sigma) or not np.isfinite(max_depth_m) or "s_rho" not in sub.variables
+            or "Cs_r" not in sub.variables or "s_rho" not in sub[reader.attrs["variables"][0]].dims):
+        return 0
+    j0, j1, i0, i1 = box
+    h, water = vert.h_m[j0:j1 + 1, i0:i1 + 1], reader.water[j0:j1 + 1, i0:i1 + 1]
+    if not water.any():
+        return 0
+    zeta = np.nan_to_num(sub["zeta"].min("ocean_time").values) if "zeta" in sub.variables else np.zeros(h.shape)
+    zeta = np.where(water, zeta, 0.0)  # a lower surface puts every level less deep under it
+    under_surface_m = zeta[..., None] - z_levels(vert.s, vert.cs, h, zeta, vert.hc_m, vert.vtransform)
+    at_or_below = (under_surface_m >= max_depth_m).sum(axis=-1)[water]  # levels bottom first
+    return int(max(at_or_below.min() - 2, 0))
 
 
 def _check_remote_read(sub: xr.Dataset, paths: list[str], what: str) -> None:
@@ -228,10 +262,11 @@ def _fetch_real(spec: OceanSourceSpec, seg: pd.DataFrame, cache_dir: Path, missi
     k0 = int(np.searchsorted(reader.times, c0, side="right")) - 1
     k1 = int(np.searchsorted(reader.times, c1, side="left"))
     box = _index_box(reader, lat, lon, spec.margin_deg)
-    max_depth = float(np.nanmax(covered["max_depth_m"])) if covered["max_depth_m"].notna().any() else np.inf
+    # a segment of unknown dive depth may have gone to the bottom: then every level is kept
+    max_depth = float(covered["max_depth_m"].max()) if covered["max_depth_m"].notna().all() else np.inf
     kind = spec.kind if spec.kind else reader.attrs["kind"]
     key = _key(spec.path, kind, reader.attrs["variables"], box, str(reader.times[k0]), str(reader.times[k1]),
-               max_depth if kind != "roms" else None)
+               max_depth)
     path = cache_dir / f"{_safe(spec.name)}-{key}.nc"
     if path.exists():
         ds.close()
@@ -298,7 +333,7 @@ def fetch(deployment_dir: Path, spec: OceanSourceSpec, cache_dir: Path,
                           box={"lat_min_deg": cov.lat_min_deg, "lat_max_deg": cov.lat_max_deg,
                                "lon_min_deg": cov.lon_min_deg, "lon_max_deg": cov.lon_max_deg,
                                "max_depth_m": cov.max_depth_m},
-                          assumed=reader.attrs.get("assumed", {}))
+                          levels_cut=reader.attrs.get("levels_cut", 0), assumed=reader.attrs.get("assumed", {}))
             reader.close()
             (result.fetched if fresh else result.reused).append(path)
         io.write_json(record, record_path)

@@ -6,7 +6,9 @@ fixed level), linear in depth within the column at the point, linear in time bet
 snapshots around each time. Points on land, outside the grid, outside the time span or below the
 bottom get NaN and a reason code; nothing is clamped or extrapolated. Above the shallowest level
 (and, in ROMS, between the deepest rho level and the bottom) the current of the nearest level is
-used: those half-cells are inside the model and that is the model's value there. Times inside
+used: those half-cells are inside the model and that is the model's value there. A fetched subset
+that left out the source's deepest levels (``cut_bottom``) gives ``outside_depth`` below its
+deepest level instead. Times inside
 a gap of the snapshots longer than 1.5 median steps (a missing file) are ``outside_time``.
 """
 
@@ -19,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from pipeline.ocean.base import BELOW_BOTTOM, LAND, OK, OUTSIDE_SPACE, OUTSIDE_TIME, Coverage, Sample
+from pipeline.ocean.base import BELOW_BOTTOM, LAND, OK, OUTSIDE_DEPTH, OUTSIDE_SPACE, OUTSIDE_TIME, Coverage, Sample
 from pipeline.ocean.sampler import CurvilinearGrid, corners_all
 from pipeline.ocean.vertical import z_levels, z_of
 
@@ -29,20 +31,25 @@ CACHE_BYTES = 512 * 2**20
 
 @dataclass
 class Sigma:
-    """ROMS s-coordinates: ``s``/``cs`` (N,), bottom first; ``h_m`` (ny, nx); ``hc_m``; Vtransform."""
+    """ROMS s-coordinates: ``s``/``cs`` (N,), bottom first; ``h_m`` (ny, nx); ``hc_m``; Vtransform;
+    ``cut_bottom``: the source's deepest levels were left out (a subset), so there are no
+    currents below the first level."""
 
     s: np.ndarray
     cs: np.ndarray
     h_m: np.ndarray
     hc_m: float
     vtransform: int
+    cut_bottom: bool = False
 
 
 @dataclass
 class Levels:
-    """Fixed depth levels (m, positive down, increasing)."""
+    """Fixed depth levels (m, positive down, increasing); ``cut_bottom``: the source's deeper
+    levels were left out (a subset)."""
 
     depths_m: np.ndarray
+    cut_bottom: bool = False
 
 
 @dataclass
@@ -174,13 +181,13 @@ class GriddedReader:
                 snaps = [self.snapshot(int(q)) for q in ks]
                 stacked = tuple(np.stack([getattr(sn, a) for sn in snaps]) for a in ("u_east", "v_north", "zeta"))
                 args = (j[sel], i[sel], fy[sel], fx[sel], depth[sel])
-                u0, v0, bad0 = self._at(stacked, np.searchsorted(ks, k[sel]), *args)
+                u0, v0, why0 = self._at(stacked, np.searchsorted(ks, k[sel]), *args)
                 if tk.size > 1:
-                    u1, v1, bad1 = self._at(stacked, np.searchsorted(ks, k[sel] + 1), *args)
+                    u1, v1, why1 = self._at(stacked, np.searchsorted(ks, k[sel] + 1), *args)
                     ww = w[sel]
-                    u0, v0, bad0 = u0 + ww * (u1 - u0), v0 + ww * (v1 - v0), bad0 | bad1
+                    u0, v0, why0 = u0 + ww * (u1 - u0), v0 + ww * (v1 - v0), np.maximum(why0, why1)
                 u[sel], v[sel] = u0, v0
-                reason[sel[bad0]] = BELOW_BOTTOM
+                reason[sel] = why0
         bad = ~(np.isfinite(u) & np.isfinite(v))
         reason[(reason == OK) & bad] = BELOW_BOTTOM if isinstance(self.vertical, Levels) else LAND
         u[reason != OK] = np.nan
@@ -189,7 +196,8 @@ class GriddedReader:
 
     def _at(self, stacked, q, j, i, fy, fx, depth):
         """Currents at located points from stacked snapshots (``stacked`` = east, north, zeta
-        with a leading snapshot axis; ``q`` = each point's snapshot): (u, v, below_bottom)."""
+        with a leading snapshot axis; ``q`` = each point's snapshot): (u, v, reason) with reason
+        OK, BELOW_BOTTOM or OUTSIDE_DEPTH (below the deepest level of a ``cut_bottom`` subset)."""
         wts = ((1 - fy) * (1 - fx), (1 - fy) * fx, fy * (1 - fx), fy * fx)
         east, north, zeta_all = stacked
         ny, nx = self.grid.shape
@@ -212,7 +220,7 @@ class GriddedReader:
 
         vert = self.vertical
         if vert is None:
-            return horiz_q(east), horiz_q(north), np.zeros(j.size, bool)
+            return horiz_q(east), horiz_q(north), np.full(j.size, OK, np.int8)
         if isinstance(vert, Sigma):
             h = horiz(vert.h_m)
             zeta = horiz_q(zeta_all)
@@ -227,6 +235,7 @@ class GriddedReader:
                 st = (target - zeta) / (zeta + h) * (vert.hc_m + h)
                 sh = vert.hc_m * vert.s + h[:, None] * vert.cs
             above = (sh < st[:, None]).sum(axis=1)
+            cut = (above == 0) & vert.cut_bottom  # below the subset's deepest rho level
             n_lev = vert.s.size
             lo, hi = np.clip(above - 1, 0, n_lev - 1), np.clip(above, 0, n_lev - 1)
             pair = np.stack([lo, hi], axis=1)
@@ -236,6 +245,7 @@ class GriddedReader:
             zc = -vert.depths_m[::-1]  # ascending z (deepest first), like ROMS
             target = -depth
             below = depth > vert.depths_m[-1] + 1e-9
+            below, cut = below & ~vert.cut_bottom, below & vert.cut_bottom
             n_lev = zc.size
             above = np.searchsorted(zc, target, side="left")  # levels strictly below the target
             lo, hi = np.clip(above - 1, 0, n_lev - 1), np.clip(above, 0, n_lev - 1)
@@ -247,4 +257,5 @@ class GriddedReader:
         for a4 in (east, north):
             a_lo, a_hi = at_level(a4, lo), at_level(a4, hi)
             out.append(a_lo + wz * (a_hi - a_lo))
-        return out[0], out[1], below
+        why = np.where(below, BELOW_BOTTOM, np.where(cut, OUTSIDE_DEPTH, OK)).astype(np.int8)
+        return out[0], out[1], why

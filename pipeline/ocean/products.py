@@ -8,6 +8,7 @@ import numpy as np
 import xarray as xr
 
 from pipeline.errors import ConfigError
+from pipeline.ocean.base import LEVELS_CUT_ATTR
 from pipeline.ocean.gridded import GriddedReader, Levels, Snapshot
 from pipeline.ocean.roms import decode_times
 from pipeline.ocean.sampler import CurvilinearGrid
@@ -72,7 +73,7 @@ def open_product(ds: xr.Dataset, name: str, kind: str = "depth_level", options: 
         depths = depths[::-1] if flip else depths
         if np.any(np.diff(depths) <= 0):
             raise ConfigError(f"{where}: depth levels {dn} must be strictly monotonic")
-        vertical = Levels(depths)
+        vertical = Levels(depths, cut_bottom=int(ds.attrs.get(LEVELS_CUT_ATTR, 0)) > 0)
     else:
         assumed["depth"] = f"{un}/{vn} have one or no level: the same current is used at every depth"
 
@@ -95,7 +96,8 @@ def open_product(ds: xr.Dataset, name: str, kind: str = "depth_level", options: 
         raise ConfigError(f"{where}: {tn} must be strictly increasing")
     attrs = {"source": name, "kind": kind, "variables": [un, vn], "assumed": assumed,
              "synthetic": str(ds.attrs.get("synthetic", "")), "coords": [tn, dn, latn, lonn],
-             "dims": {"time": tdim, "depth": ddim, "y": spatial[0], "x": spatial[1]}}
+             "dims": {"time": tdim, "depth": ddim, "y": spatial[0], "x": spatial[1]},
+             "levels_cut": int(ds.attrs.get(LEVELS_CUT_ATTR, 0))}
     return GriddedReader(name=name, grid=CurvilinearGrid(lat, lon), times=times, load=load, water=water,
                          interior=np.ones(lat.shape, bool), vertical=vertical, synthetic=bool(attrs["synthetic"]),
                          attrs=attrs, close=ds.close)

@@ -22,6 +22,7 @@ import xarray as xr
 from pipeline import geo
 from pipeline.errors import ConfigError
 from pipeline.log import get_logger
+from pipeline.ocean.base import LEVELS_CUT_ATTR
 from pipeline.ocean.gridded import GriddedReader, Sigma, Snapshot
 from pipeline.ocean.sampler import CurvilinearGrid
 from pipeline.ocean.vertical import s_levels, stretching
@@ -84,7 +85,7 @@ def _vertical(ds: xr.Dataset, h: np.ndarray, options: dict, assumed: dict, where
     hc = float(_scalar(ds, "hc", options, assumed, where=where))
     if s[0] > s[-1]:
         raise ConfigError(f"{where}: s_rho must increase from the bottom (-1) to the surface (0)")
-    return Sigma(s, cs, h, hc, vt)
+    return Sigma(s, cs, h, hc, vt, cut_bottom=int(ds.attrs.get(LEVELS_CUT_ATTR, 0)) > 0)
 
 
 def _mask(ds: xr.Dataset, name: str, fallback: np.ndarray) -> np.ndarray:
@@ -171,7 +172,8 @@ def open_roms(ds: xr.Dataset, name: str, options: dict | None = None) -> Gridded
         raise ConfigError(f"{where}: ocean_time must be strictly increasing")
     synthetic_attr = str(ds.attrs.get("synthetic", ""))
     attrs = {"source": name, "kind": "roms", "variables": [uname, vname], "assumed": assumed,
-             "vtransform": vertical.vtransform if vertical else None, "synthetic": synthetic_attr}
+             "vtransform": vertical.vtransform if vertical else None, "synthetic": synthetic_attr,
+             "levels_cut": int(ds.attrs.get(LEVELS_CUT_ATTR, 0))}
     if assumed:
         log.info("%s: assumed %s", where, assumed)
     return GriddedReader(name=name, grid=CurvilinearGrid(lat, lon), times=times, load=load, water=water,

@@ -240,5 +240,108 @@ def test_depth_level_product_subset_box_and_depths(tmp_path):
         assert list(sub.depth.values) == [0.0, 10.0, 25.0, 50.0]  # to the first level below the dive
         assert sub.sizes["time"] == 2 and 4 <= sub.sizes["lon"] <= 12 and 4 <= sub.sizes["lat"] <= 12
         assert sub.lon.min() < 241.0 < sub.lon.max()
-    s = open_fetched(dep, "m").sample(np.datetime64("2009-11-19T13:00", "ns"), 33.51, -118.99, 20.0)
+    reader = open_fetched(dep, "m")
+    s = reader.sample(np.datetime64("2009-11-19T13:00", "ns"), 33.51, -118.99, 20.0)
     assert s.reason == OK and s.u_east_mps == pytest.approx(0.12)
+    # the source has levels below 50 m: the subset says outside_depth, not below_bottom
+    assert reader.sample(np.datetime64("2009-11-19T13:00", "ns"), 33.51, -118.99, 150.0).reason_names() == "outside_depth"
+    assert open_reader(path).sample(np.datetime64("2009-11-19T13:00", "ns"), 33.51, -118.99, 150.0).ok
+
+
+def _deep_roms(tmp_path, bathymetry, vtransform):
+    from pipeline.ocean import write_roms, zoo
+
+    field = zoo.ShearedCurrent(u_surface_mps=0.2, v_surface_mps=-0.1, u_shear_per_s=-5e-4, v_shear_per_s=2e-4)
+    hours = np.datetime64("2009-11-19T10", "ns") + np.arange(6) * np.timedelta64(1, "h")
+    path = tmp_path / f"deep-{vtransform}.nc"
+    write_roms(path, field, lat_range=(28.8, 29.0), lon_range=(-89.3, -89.1), times=hours, n_levels=20,
+               resolution_m=2000, bathymetry=bathymetry, vtransform=vtransform)
+    return path
+
+
+@pytest.mark.parametrize("vtransform", [1, 2])
+def test_roms_subset_keeps_levels_to_below_the_deepest_dive(tmp_path, vtransform):
+    """Over 1000 m of water a 100 m dive needs the upper levels only: the subset keeps the levels
+    down to one below the first level at or below 100 m in every column; it samples as the source
+    above that and says ``outside_depth`` (never a clamped value) below it."""
+    from pipeline.ocean.base import OUTSIDE_DEPTH
+    from pipeline.ocean.vertical import z_levels
+
+    path = _deep_roms(tmp_path, 1000.0, vtransform)
+    dep = tmp_path / "dep"
+    seg = _segments("m", [(T0, 1.0, (28.9, -89.2), (28.92, -89.18))])
+    seg["max_depth_m"] = 100.0
+    io.write_table(seg, dep / "missions" / "m" / "segments.parquet", SEGMENTS.schema)
+    res = fetch(dep, OceanSourceSpec(name="deep", location="file", path=str(path)), tmp_path / "cache")
+    rec = io.read_json(res.records["m"])
+    with xr.open_dataset(res.fetched[0]) as sub, xr.open_dataset(path) as full:
+        cut = int(sub.attrs["glider_replay_levels_cut"])
+        assert rec["levels_cut"] == cut and 0 < cut < 20 and sub.sizes["s_rho"] == 20 - cut
+        assert sub.sizes["s_w"] == 21 - cut
+        np.testing.assert_array_equal(sub.s_rho.values, full.s_rho.values[cut:])
+        np.testing.assert_array_equal(sub.Cs_r.values, full.Cs_r.values[cut:])
+        # independent check: the level just above the extra one is at or below 100 m everywhere,
+        # and the level above it is not (so nothing more was kept than needed)
+        h = sub.h.values
+        zeta = sub.zeta.min("ocean_time").values
+        z = z_levels(full.s_rho.values, full.Cs_r.values, h, zeta, float(full.hc), vtransform)
+        depth_under_surface = zeta[..., None] - z
+        assert np.all(depth_under_surface[..., cut + 1] >= 100.0)
+        assert not np.all(depth_under_surface[..., cut + 2] >= 100.0)
+    source, subset = open_reader(path), open_fetched(dep, "m")
+    t = np.datetime64("2009-11-19T12:00", "ns")
+    depths = np.linspace(0.0, 100.0, 21)
+    a, b = source.sample(t, 28.91, -89.19, depths), subset.sample(t, 28.91, -89.19, depths)
+    assert np.all(b.ok)
+    np.testing.assert_allclose(b.u_east_mps, a.u_east_mps, atol=1e-6)
+    np.testing.assert_allclose(b.v_north_mps, a.v_north_mps, atol=1e-6)
+    deep = subset.sample(t, 28.91, -89.19, 600.0)
+    assert deep.reason == OUTSIDE_DEPTH and np.isnan(deep.u_east_mps)
+    assert source.sample(t, 28.91, -89.19, 600.0).ok
+
+
+def test_roms_subset_keeps_every_level_where_needed(tmp_path):
+    """A column shallower than the dive, or a segment whose dive depth is unknown: all levels."""
+    shallow = _deep_roms(tmp_path, 60.0, 2)
+    dep = tmp_path / "dep"
+    seg = _segments("m", [(T0, 1.0, (28.9, -89.2), (28.92, -89.18))])
+    seg["max_depth_m"] = 100.0
+    io.write_table(seg, dep / "missions" / "m" / "segments.parquet", SEGMENTS.schema)
+    res = fetch(dep, OceanSourceSpec(name="shallow", location="file", path=str(shallow)), tmp_path / "cache")
+    with xr.open_dataset(res.fetched[0]) as sub:
+        assert sub.sizes["s_rho"] == 20 and "glider_replay_levels_cut" not in sub.attrs
+    seg = _segments("m", [(T0, 1.0, (28.9, -89.2), (28.92, -89.18)), (T0, 1.0, (28.9, -89.2), (28.91, -89.19))])
+    seg["max_depth_m"] = [100.0, np.nan]
+    io.write_table(seg, dep / "missions" / "m" / "segments.parquet", SEGMENTS.schema)
+    res = fetch(dep, OceanSourceSpec(name="deep", location="file", path=str(_deep_roms(tmp_path, 1000.0, 1))),
+                tmp_path / "cache")
+    with xr.open_dataset(res.fetched[0]) as sub:
+        assert sub.sizes["s_rho"] == 20
+
+
+def test_txla_subset_over_the_slope_samples_as_the_source(tmp_path):
+    """Real TXLA output: a 100 m dive over deep water leaves out the deep s-levels, and every
+    sample of the dive's depths equals the full file's."""
+    full = ROMS / "txla_full_grid.nc"
+    source = open_reader(full)
+    deep = source.water & (source.vertical.h_m > 900.0)
+    deep[:5], deep[-5:], deep[:, :5], deep[:, -5:] = False, False, False, False
+    j, i = np.argwhere(deep)[len(np.argwhere(deep)) // 2]
+    lat, lon = source.grid.lat[j, i], source.grid.lon[j, i]
+    t = pd.Timestamp(source.times[0], tz="UTC")
+    dep = tmp_path / "dep"
+    seg = _segments("m", [(t, 2.0, (lat, lon), (lat + 0.01, lon + 0.01))])
+    seg["max_depth_m"] = 100.0
+    io.write_table(seg, dep / "missions" / "m" / "segments.parquet", SEGMENTS.schema)
+    res = fetch(dep, OceanSourceSpec(name="txla", location="file", path=str(full), margin_deg=0.02), tmp_path / "cache")
+    rec = io.read_json(res.records["m"])
+    assert 10 <= rec["levels_cut"] <= 25
+    subset = open_fetched(dep, "m")
+    tt = source.times[0] + (source.times[1] - source.times[0]) // 3
+    depths = np.linspace(0.0, 100.0, 11)
+    la, lo = lat + 0.005 * np.linspace(-1, 1, 5)[:, None], lon + 0.005 * np.linspace(1, -1, 5)[:, None]
+    a, b = source.sample(tt, la, lo, depths), subset.sample(tt, la, lo, depths)
+    assert np.all(a.ok) and np.all(b.ok)
+    np.testing.assert_allclose(b.u_east_mps, a.u_east_mps, atol=1e-6)
+    np.testing.assert_allclose(b.v_north_mps, a.v_north_mps, atol=1e-6)
+    assert subset.sample(tt, lat, lon, 400.0).reason_names() == "outside_depth"
