@@ -34,7 +34,8 @@ from pipeline.ocean import zoo
 from pipeline.ocean.base import LEVELS_CUT_ATTR
 from pipeline.ocean.generator import write_roms
 from pipeline.ocean.gridded import GriddedReader, Sigma
-from pipeline.ocean.source import is_remote, open_dataset, open_reader, reader_from_dataset, source_paths, with_retries
+from pipeline.ocean.source import (files_for_times, is_remote, open_dataset, open_reader, reader_from_dataset,
+                                   source_paths, with_retries)
 from pipeline.ocean.vertical import z_levels
 from pipeline.schema import utc_ns
 
@@ -249,7 +250,7 @@ def _fetch_real(spec: OceanSourceSpec, seg: pd.DataFrame, cache_dir: Path, missi
         if not paths:
             raise ConfigError(f"ocean source {spec.name!r}: no files of template {spec.path!r} for {t0}..{t1}")
     else:
-        paths = source_paths(spec)
+        paths = files_for_times(source_paths(spec), t0, t1)
     what = f"fetch {spec.name} for mission {mission}"
     ds = open_dataset(paths, what, retry=False)
     reader = reader_from_dataset(ds, spec.name, spec.kind)

@@ -12,6 +12,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TypeVar
 
+import netCDF4
 import numpy as np
 import xarray as xr
 
@@ -71,6 +72,34 @@ def source_paths(spec: OceanSourceSpec) -> list[str]:
     if not paths:
         raise ConfigError(f"ocean source {spec.name!r}: no files match {spec.path!r}")
     return paths
+
+
+def _file_times(path: str) -> np.ndarray:
+    """The decoded times (datetime64[ns]) of one local NetCDF file, read with netCDF4 alone
+    (cheaper than opening it with xarray)."""
+    with netCDF4.Dataset(path) as nc:
+        name = next((n for n in ("ocean_time", "time") if n in nc.variables), None)
+        if name is None:
+            raise ConfigError(f"{path}: no 'ocean_time' or 'time' variable to join files on")
+        var = nc[name]
+        attrs = {k: var.getncattr(k) for k in ("units", "calendar") if k in var.ncattrs()}
+        return decode_times(xr.DataArray(np.ma.filled(var[:], np.nan).astype(float), name=name, attrs=attrs), path)
+
+
+def files_for_times(paths: Sequence[str], t0: np.datetime64, t1: np.datetime64) -> list[str]:
+    """Of local files that each hold some snapshots of one source, those holding the snapshots
+    from the last one at or before ``t0`` through the first one at or after ``t1`` (all of them
+    when ``t0``/``t1`` lie outside; the coverage check then reports the segments). Opening only
+    these keeps a mission's fetch from opening a whole archive's files."""
+    if len(paths) < 2 or any(is_remote(p) for p in paths):
+        return list(paths)
+    times = [_file_times(p) for p in paths]
+    every = np.sort(np.concatenate(times))
+    if every.size == 0 or t0 < every[0] or t1 > every[-1]:
+        return list(paths)
+    lo = every[np.searchsorted(every, t0, side="right") - 1]
+    hi = every[np.searchsorted(every, t1, side="left")]
+    return [p for p, t in zip(paths, times) if t.size and t.max() >= lo and t.min() <= hi]
 
 
 def open_dataset(paths: Sequence[str], what: str, retry: bool = True) -> xr.Dataset:

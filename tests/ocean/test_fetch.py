@@ -202,9 +202,15 @@ def test_template_and_glob_sources_of_hourly_files(tmp_path):
     t = np.datetime64("2009-11-19T13:00", "ns")
     want = field.sample(t, 28.91, -89.19, 10.0)
     assert reader.sample(t, 28.91, -89.19, 10.0).u_east_mps == pytest.approx(want.u_east_mps, abs=1e-3)
-    globbed = open_reader(OceanSourceSpec(name="g", location="glob", path=str(files / "*.nc")))
+    glob_spec = OceanSourceSpec(name="g", location="glob", path=str(files / "*.nc"))
+    globbed = open_reader(glob_spec)
     assert globbed.times.size == 9 and globbed.synthetic  # repeated snapshots dropped
     assert np.all(np.diff(globbed.times) == np.timedelta64(1, "h"))
+    # a glob's fetch opens only the files that hold 12:00 through 14:00
+    rec = io.read_json(fetch(dep, glob_spec, tmp_path / "cache").records["m"])
+    assert [p[-13:-3] for p in rec["paths"]] == ["2009111911", "2009111912", "2009111913", "2009111914"]
+    assert rec["time_coverage"] == ["2009-11-19T12:00:00.000000000", "2009-11-19T14:00:00.000000000"]
+    assert open_fetched(dep, "m").sample(t, 28.91, -89.19, 10.0).u_east_mps == pytest.approx(want.u_east_mps, abs=1e-3)
 
 
 def test_source_descriptor_from_the_catalog():
