@@ -5,7 +5,8 @@ default scheduler (a dask LocalCluster); peak memory is the resident set of the 
 tree (driver + workers), sampled every 0.1 s.
 
 Targets: full run < 180 s on 2 cores, no-op < 5 s, one of N missions < 2/N of the full run plus
-fixed start-up (the no-op time and starting the dask LocalCluster, measured), peak memory < 2 GB.
+fixed start-up (the no-op run's time: process start, imports, manifest checks), peak memory < 2 GB.
+A one-mission re-run starts no dask cluster (each stage has one task: it runs in the driver).
 """
 
 from __future__ import annotations
@@ -56,17 +57,6 @@ def timed_run(args: list[str]) -> tuple[float, float, str]:
     return time.perf_counter() - t0, peak, out
 
 
-def cluster_start_s() -> float:
-    """Fixed cost of a run that has work to do: starting the default executor (a dask
-    LocalCluster) and getting one trivial task back, the same for 1 or N missions."""
-    from pipeline.run.executor import Executor
-
-    t0 = time.perf_counter()
-    with Executor() as ex:
-        next(iter(ex.as_completed([ex.submit(abs, -1)]))).result()
-    return time.perf_counter() - t0
-
-
 def main() -> None:
     with tempfile.TemporaryDirectory(prefix="bench-run-") as tmp:
         out = Path(tmp) / "out"
@@ -88,7 +78,7 @@ def main() -> None:
         reran = read_json(out / "demo" / "manifest.json")["missions"]
         changed = [m for m in missions if reran[m]["replay"]["finished_utc"] != manifest["missions"][m]["replay"]["finished_utc"]]
     n = len(missions)
-    start_s = noop_s + cluster_start_s()
+    start_s = noop_s
     print(text.strip())
     print(f"stage seconds (summed over tasks, first run): "
           + ", ".join(f"{k} {v:.1f}" for k, v in sorted(stage_s.items(), key=lambda kv: -kv[1])))
@@ -96,8 +86,7 @@ def main() -> None:
     print(f"no-op re-run:                                       {noop_s:6.1f} s   (target < 5 s)")
     verdict = "met" if one_s < 2 / n * full_s + start_s else "missed"
     print(f"one mission changed ({', '.join(changed)} replayed):   {one_s:6.1f} s   = {one_s / full_s:.2f} of full "
-          f"(target < 2/N = {2 / n:.2f} + fixed start-up {start_s / full_s:.2f}: no-op {noop_s:.1f} s + "
-          f"starting the LocalCluster {start_s - noop_s:.1f} s) -> {verdict}")
+          f"(target < 2/N = {2 / n:.2f} + fixed start-up {start_s / full_s:.2f}: the no-op run) -> {verdict}")
     print(f"peak memory, process tree: full {full_mem / 2**20:.0f} MiB, no-op {noop_mem / 2**20:.0f} MiB, "
           f"one mission {one_mem / 2**20:.0f} MiB   (target < 2048 MiB)")
-    print(one_text.strip().splitlines()[0])
+    print("one-mission re-run: " + "\n".join(one_text.strip().splitlines()[:2]))

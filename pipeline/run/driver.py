@@ -122,7 +122,7 @@ class _DeploymentRun:
         """Run one stage for the missions that are stale; returns those now up to date."""
         t0 = time.perf_counter()
         good: list[str] = []
-        pending = {}
+        stale = []
         for m in missions:
             planned = self.manifest.plan(stage, stages.inputs(stage, self.dep, m, self.sources.get(m, ())),
                                          stages.params(stage, self.dep), self.hashes)
@@ -130,7 +130,10 @@ class _DeploymentRun:
                 self.summary.skipped.setdefault(stage, []).append(m)
                 good.append(m)
             else:
-                pending[self.executor.submit(stages.run_task, stage, self.dep, m, self.sources.get(m, ()))] = (m, planned)
+                stale.append((m, planned))
+        futures = self.executor.submit_all(stages.run_task, [(stage, self.dep, m, self.sources.get(m, ()))
+                                                             for m, _ in stale])
+        pending = dict(zip(futures, stale))
         done = self.executor.as_completed(pending)
         for fut in progress(done, desc=f"{self.dep.name} {stage}", total=len(pending), unit="mission"):
             m, planned = pending[fut]

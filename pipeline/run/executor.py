@@ -2,9 +2,12 @@
 this process), ``local`` (a dask ``LocalCluster`` of worker processes, the default) or
 ``tcp://HOST:PORT`` (an existing dask scheduler; also from ``DASK_SCHEDULER_ADDRESS``).
 
-Tasks are coarse (one stage of one mission). Every executor offers ``submit`` and
-``as_completed``, so the driver records each result the moment it arrives. The dask client or
-cluster starts on the first ``submit`` only: a run with nothing to do starts nothing. Workers of
+Tasks are coarse (one stage of one mission). Every executor offers ``submit`` / ``submit_all``
+and ``as_completed``, so the driver records each result the moment it arrives. The dask client or
+cluster starts on the first ``submit`` only: a run with nothing to do starts nothing, and on the
+``local`` executor a stage with one task to run, before the cluster has started, runs it in this
+process (starting a cluster and importing the stage in its workers would cost more than the task:
+a re-run after one mission changed starts no cluster). Workers of
 a ``tcp://`` cluster must see the same file system paths as the driver, have this package
 installed, and run one thread each (``dask worker --nthreads 1``: the stages read NetCDF through
 HDF5, which is not thread-safe; the ``local`` cluster is made that way).
@@ -100,10 +103,19 @@ class Executor:
             return self._pool.submit(fn, *args)
         return self._client.submit(fn, *args, pure=False)
 
+    def submit_all(self, fn: Callable, calls: Iterable[tuple]) -> list:
+        """``submit(fn, *args)`` for each ``args`` of ``calls``; on ``local``, a lone call while
+        the cluster has not started runs in this process instead (when it is asked for)."""
+        calls = list(calls)
+        if self.scheduler == "local" and self._client is None and len(calls) == 1:
+            log.debug("one task: run in this process, no cluster started")
+            return [_Deferred(fn, calls[0])]
+        return [self.submit(fn, *args) for args in calls]
+
     def as_completed(self, futures: Iterable) -> Iterator:
-        """The futures in the order they finish (``sync``: in order, each run when reached)."""
+        """The futures in the order they finish (in-process ones: in order, each run when reached)."""
         futures = list(futures)
-        if self.scheduler == "sync" or not futures:
+        if all(isinstance(f, _Deferred) for f in futures):
             return iter(futures)
         if self._pool is not None:
             return cf.as_completed(futures)

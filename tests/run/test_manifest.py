@@ -132,3 +132,16 @@ def test_scheduler_resolution(monkeypatch):
     assert resolve_scheduler("sync") == "sync"
     with pytest.raises(ConfigError, match="tcp://HOST:PORT"):
         resolve_scheduler("mpi")
+
+
+def test_local_executor_runs_a_lone_task_in_this_process():
+    """One task before the cluster started: run here, no cluster; two: on the cluster's workers."""
+    import os
+
+    with Executor("local", n_workers=1) as ex:
+        (lone,) = ex.submit_all(os.getpid, [()])
+        assert next(iter(ex.as_completed([lone]))).result() == os.getpid() and ex._client is None
+        pids = [f.result() for f in ex.as_completed(ex.submit_all(os.getpid, [(), ()]))]
+        assert ex._client is not None and os.getpid() not in pids
+        (after,) = ex.submit_all(os.getpid, [()])  # the cluster is up: it takes lone tasks too
+        assert next(iter(ex.as_completed([after]))).result() != os.getpid()
