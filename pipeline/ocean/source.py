@@ -30,6 +30,9 @@ T = TypeVar("T")
 #: attempts and first delay (s) of the retries of remote reads; the delay doubles each time
 RETRY_ATTEMPTS = 4
 RETRY_DELAY_S = 0.25
+#: seconds netCDF-C waits for a remote server's answer (its HTTP.TIMEOUT; by default it waits
+#: forever on a server that accepts the connection and never answers)
+REMOTE_TIMEOUT_S = 60
 
 
 def is_remote(path: str) -> bool:
@@ -126,7 +129,10 @@ def open_dataset(paths: Sequence[str], what: str, retry: bool = True) -> xr.Data
         return ds.isel({tdim: first})
 
     opener = (lambda: one(paths[0])) if len(paths) == 1 else many
-    return with_retries(opener, what) if retry and any(is_remote(p) for p in paths) else opener()
+    if not any(is_remote(p) for p in paths):
+        return opener()
+    netCDF4.rc_set("HTTP.TIMEOUT", str(int(REMOTE_TIMEOUT_S)))
+    return with_retries(opener, what) if retry else opener()
 
 
 def detect_kind(ds: xr.Dataset) -> OceanKind:

@@ -351,3 +351,77 @@ def test_txla_subset_over_the_slope_samples_as_the_source(tmp_path):
     np.testing.assert_allclose(b.u_east_mps, a.u_east_mps, atol=1e-6)
     np.testing.assert_allclose(b.v_north_mps, a.v_north_mps, atol=1e-6)
     assert subset.sample(tt, lat, lon, 400.0).reason_names() == "outside_depth"
+
+
+def test_fetch_over_opendap_matches_file_and_survives_a_server_stop(deployment, tmp_path, monkeypatch):
+    """A real OPeNDAP server (pydap, tests/ocean/dap_server.py) on 127.0.0.1: the subset fetched
+    through DAP equals the one from the file; a server that goes away mid-fetch, or hangs, gives
+    a FetchError after the retries and leaves nothing; the next run completes."""
+    from tests.ocean.dap_server import DapServer
+
+    monkeypatch.setattr(source, "RETRY_DELAY_S", 0.01)
+    import xarray.backends.netCDF4_ as xr_nc4
+
+    monkeypatch.setattr(xr_nc4, "robust_getitem", functools.partial(xr_nc4.robust_getitem, max_retries=1,
+                                                                    initial_delay=1))
+    served = tmp_path / "served"
+    served.mkdir()
+    shutil.copy(TXLA, served / TXLA.name)
+    local = fetch(deployment, OceanSourceSpec(name="txla", location="file", path=str(TXLA)), tmp_path / "c1")
+    shutil.rmtree(deployment / "ocean")
+    with DapServer(served) as srv:
+        spec = OceanSourceSpec(name="txla", location="opendap", path=srv.url(TXLA.name))
+        remote = fetch(deployment, spec, tmp_path / "c0")
+        asked = srv.requests()
+    # the subset travels as DAP hyperslabs (constraint expressions), not whole variables
+    u_reads = [k for k, r in enumerate(asked) if r.startswith(f"/{TXLA.name}.dods?u[")]
+    assert u_reads and all("][" in asked[k] and ":" in asked[k] for k in u_reads)
+    with xr.open_dataset(remote.fetched[0]) as a, xr.open_dataset(local.fetched[0]) as b:
+        assert set(a.variables) == set(b.variables)
+        for name in a.variables:
+            np.testing.assert_array_equal(a[name].values, b[name].values, err_msg=name)
+            assert a[name].attrs.get("units") == b[name].attrs.get("units"), name
+    shutil.rmtree(deployment / "ocean")
+    with DapServer(served, stop_after=u_reads[0]) as srv:  # goes away when asked for the currents
+        spec = OceanSourceSpec(name="txla", location="opendap", path=srv.url(TXLA.name))
+        with pytest.raises(FetchError, match="failed after 4 attempts"):
+            fetch(deployment, spec, tmp_path / "c2")
+    assert not list((tmp_path / "c2").glob("*.nc")) and not (deployment / "ocean").exists()
+    monkeypatch.setattr(source, "REMOTE_TIMEOUT_S", 1)
+    with DapServer(served) as srv:
+        spec = OceanSourceSpec(name="txla", location="opendap", path=srv.url(TXLA.name))
+        srv.pause()  # accepts connections, never answers
+        with pytest.raises(FetchError, match="failed after 4 attempts"):
+            fetch(deployment, spec, tmp_path / "c2")
+        srv.resume()  # answers again (first the requests it held): the next run completes
+        monkeypatch.setattr(source, "REMOTE_TIMEOUT_S", 60)
+        res = fetch(deployment, spec, tmp_path / "c2")
+    with xr.open_dataset(res.fetched[0]) as a, xr.open_dataset(local.fetched[0]) as b:
+        np.testing.assert_array_equal(a.u.values, b.u.values)
+    assert io.read_json(res.records["g-2009-323-0-0"])["paths"] == [spec.path]
+
+
+@pytest.mark.parametrize("name", ["txla_subset_61x61.nc", "wcofs_subset.nc"])
+def test_opendap_reads_equal_the_file(tmp_path, name):
+    """Every variable, its attributes and decoded times read through DAP equal the file's, and so
+    do the currents sampled through a reader on the URL."""
+    from tests.ocean.dap_server import DapServer
+
+    served = tmp_path / "served"
+    served.mkdir()
+    shutil.copy(ROMS / name, served / name)
+    with DapServer(served) as srv, xr.open_dataset(srv.url(name), engine="netcdf4") as remote, \
+            xr.open_dataset(ROMS / name, engine="netcdf4") as local:
+        assert set(remote.variables) == set(local.variables)
+        for v in local.variables:
+            np.testing.assert_array_equal(remote[v].values, local[v].values, err_msg=v)
+            assert remote[v].attrs.keys() == local[v].attrs.keys(), v
+            for key, value in local[v].attrs.items():
+                assert np.array_equal(remote[v].attrs[key], value), (v, key)
+        r, f = open_reader(srv.url(name)), open_reader(ROMS / name)
+        lat, lon = f.grid.lat[5:-5:7, 5:-5:7].ravel(), f.grid.lon[5:-5:7, 5:-5:7].ravel()
+        t = f.times[0] + (f.times[-1] - f.times[0]) // 2
+        a, b = r.sample(t, lat, lon, 5.0), f.sample(t, lat, lon, 5.0)
+        np.testing.assert_array_equal(a.reason, b.reason)
+        np.testing.assert_array_equal(a.u_east_mps, b.u_east_mps)
+        assert (b.reason == OK).sum() > 10
