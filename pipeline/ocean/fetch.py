@@ -16,6 +16,7 @@ nothing. Segments outside the source get ``OutsideTemporalCoverageError`` /
 
 from __future__ import annotations
 
+import json
 import re
 from collections.abc import Collection
 from dataclasses import dataclass, field
@@ -281,6 +282,8 @@ def _fetch_real(spec: OceanSourceSpec, seg: pd.DataFrame, cache_dir: Path, missi
     if any(is_remote(p) for p in paths):
         _check_remote_read(sub, paths, what)
     sub.attrs.update({"glider_replay_source": spec.path, "glider_replay_box": str(box)})
+    if reader.attrs.get("assumed"):  # what the reader had to assume about the source, said in the subset
+        sub.attrs["glider_replay_assumed"] = json.dumps(reader.attrs["assumed"], sort_keys=True, default=str)
     _write_subset(sub, path)
     return path, True, status, paths
 

@@ -425,3 +425,19 @@ def test_opendap_reads_equal_the_file(tmp_path, name):
         np.testing.assert_array_equal(a.reason, b.reason)
         np.testing.assert_array_equal(a.u_east_mps, b.u_east_mps)
         assert (b.reason == OK).sum() > 10
+
+
+def test_assumed_parameters_reach_the_subset_and_the_record(deployment, tmp_path, caplog):
+    """A source without Vtransform: the assumption (1) is logged, in the subset's attributes and
+    in the fetch record."""
+    import json
+
+    src = tmp_path / "no_vtransform.nc"
+    with xr.open_dataset(TXLA, decode_times=False) as ds:
+        ds.drop_vars("Vtransform").to_netcdf(src)
+    with caplog.at_level("WARNING"):
+        res = fetch(deployment, OceanSourceSpec(name="txla", location="file", path=str(src)), tmp_path / "cache")
+    assert "Vtransform missing, assumed 1" in caplog.text
+    with xr.open_dataset(res.fetched[0]) as sub:
+        assert json.loads(sub.attrs["glider_replay_assumed"]) == {"Vtransform": 1}
+    assert io.read_json(res.records["g-2009-323-0-0"])["assumed"] == {"Vtransform": 1}
