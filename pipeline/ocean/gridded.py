@@ -27,6 +27,8 @@ from pipeline.ocean.vertical import z_levels, z_of
 
 #: memory for cached snapshots (bytes); at least two are always kept
 CACHE_BYTES = 512 * 2**20
+#: points interpolated per vectorised pass (their temporaries take about 0.5 kB a point)
+SAMPLE_CHUNK = 65_536
 
 
 @dataclass
@@ -180,14 +182,16 @@ class GriddedReader:
                 self._prefetch(ks)
                 snaps = [self.snapshot(int(q)) for q in ks]
                 stacked = tuple(np.stack([getattr(sn, a) for sn in snaps]) for a in ("u_east", "v_north", "zeta"))
-                args = (j[sel], i[sel], fy[sel], fx[sel], depth[sel])
-                u0, v0, why0 = self._at(stacked, np.searchsorted(ks, k[sel]), *args)
-                if tk.size > 1:
-                    u1, v1, why1 = self._at(stacked, np.searchsorted(ks, k[sel] + 1), *args)
-                    ww = w[sel]
-                    u0, v0, why0 = u0 + ww * (u1 - u0), v0 + ww * (v1 - v0), np.maximum(why0, why1)
-                u[sel], v[sel] = u0, v0
-                reason[sel] = why0
+                for c in range(0, sel.size, SAMPLE_CHUNK):
+                    part = sel[c:c + SAMPLE_CHUNK]
+                    args = (j[part], i[part], fy[part], fx[part], depth[part])
+                    u0, v0, why0 = self._at(stacked, np.searchsorted(ks, k[part]), *args)
+                    if tk.size > 1:
+                        u1, v1, why1 = self._at(stacked, np.searchsorted(ks, k[part] + 1), *args)
+                        ww = w[part]
+                        u0, v0, why0 = u0 + ww * (u1 - u0), v0 + ww * (v1 - v0), np.maximum(why0, why1)
+                    u[part], v[part] = u0, v0
+                    reason[part] = why0
         bad = ~(np.isfinite(u) & np.isfinite(v))
         reason[(reason == OK) & bad] = BELOW_BOTTOM if isinstance(self.vertical, Levels) else LAND
         u[reason != OK] = np.nan
