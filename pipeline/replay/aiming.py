@@ -22,7 +22,7 @@ from pipeline import geo
 from pipeline.config import ReplayParams
 from pipeline.errors import ReplayError
 from pipeline.ocean.base import OceanReader
-from pipeline.replay.flight import _fly_enu, whole_yo_duration_s
+from pipeline.replay.flight import _fly_enu, batches, whole_yo_duration_s
 from pipeline.types import OnboardForm
 
 #: a fixed-point iterate farther than this factor x |W - L| (+ 5 km) from L is diverging
@@ -171,16 +171,19 @@ def aim_ocean(start_lat_deg, start_lon_deg, wpt_lat_deg, wpt_lon_deg, start_time
         if idx.size == 0:
             break
         t_s[idx] = flight_time_s(np.hypot(ae[idx], an[idx]), params, depth[idx], pitch[idx], speed[idx])
-        heading = np.rad2deg(np.arctan2(ae[idx], an[idx]))
-        east, north, _, _, _, _, grid, ins, steady, new_drift = _fly_enu(
-            lat0[idx], lon0[idx], heading, t_s[idx], start_ns[idx], ocean, speed[idx], pitch[idx], depth[idx],
-            params.time_step_s, drift_guess=(drift_e[idx], drift_n[idx]), max_passes=1, track_tolerance_m=params.tolerance_m)
-        rows = np.arange(idx.size)
+        steady = np.zeros(idx.size, dtype=bool)
+        for sub in batches(t_s[idx]):  # flights of similar length together (their time grids)
+            b = idx[sub]
+            heading = np.rad2deg(np.arctan2(ae[b], an[b]))
+            east, north, _, _, _, _, grid, inside[b], steady[sub], new_drift = _fly_enu(
+                lat0[b], lon0[b], heading, t_s[b], start_ns[b], ocean, speed[b], pitch[b], depth[b],
+                params.time_step_s, drift_guess=(drift_e[b], drift_n[b]), max_passes=1,
+                track_tolerance_m=params.tolerance_m)
+            rows = np.arange(b.size)
+            fe[b], fn[b] = east[rows, grid.last], north[rows, grid.last]
+            drift_e, drift_n = _store(drift_e, b, new_drift[0]), _store(drift_n, b, new_drift[1])
         ev_e[idx], ev_n[idx] = ae[idx], an[idx]
-        fe[idx], fn[idx] = east[rows, grid.last], north[rows, grid.last]
-        drift_e, drift_n = _store(drift_e, idx, new_drift[0]), _store(drift_n, idx, new_drift[1])
         iterations[idx] += 1
-        inside[idx] = ins
         miss[idx] = np.hypot(we[idx] - fe[idx], wn[idx] - fn[idx])
         done = (miss[idx] < params.tolerance_m) & steady
         converged[idx[done]] = True

@@ -37,6 +37,15 @@ WHOLE_TRACK_PASSES = 4
 #: length of the relaxation windows (s): within a window the track moves by about
 #: (current gradient x window) of the previous pass's change, so a few passes suffice
 WINDOW_S = 1800.0
+#: segments flown together, in order of duration: a batch's (n, k) time grid is as long as its
+#: longest member, so one long flight does not pad every segment of a mission to its length
+BATCH_SEGMENTS = 64
+
+
+def batches(duration_s: np.ndarray) -> list[np.ndarray]:
+    """Row indices in batches of :data:`BATCH_SEGMENTS`, shortest ``duration_s`` first (NaN as 0)."""
+    order = np.argsort(np.nan_to_num(np.asarray(duration_s, float), nan=0.0), kind="stable")
+    return [order[i:i + BATCH_SEGMENTS] for i in range(0, order.size, BATCH_SEGMENTS)]
 
 
 @dataclass(frozen=True)
@@ -113,9 +122,12 @@ class _Grid:
     last: np.ndarray     # (n,) index of the end column
 
 
+def _n_steps(duration_s: np.ndarray, time_step_s: float) -> np.ndarray:
+    return np.maximum(np.ceil(duration_s / time_step_s - 1e-9).astype(np.int64), 0)
+
+
 def _grid(duration_s: np.ndarray, time_step_s: float) -> _Grid:
-    n_steps = np.ceil(duration_s / time_step_s - 1e-9).astype(np.int64)
-    n_steps = np.maximum(n_steps, 0)
+    n_steps = _n_steps(duration_s, time_step_s)
     k = int(n_steps.max(initial=0)) + 1
     j = np.arange(k)[None, :]
     t = np.minimum(j * time_step_s, duration_s[:, None])
@@ -243,18 +255,28 @@ def fly(lat0_deg, lon0_deg, heading_deg, duration_s, start_time_utc, ocean: Ocea
                           "pass finite durations >= 0 and valid UTC start times")
     if time_step_s <= 0:
         raise ReplayError(f"fly(): time_step_s must be > 0, got {time_step_s!r}")
-    east, north, depth, u, v, times, grid, inside, converged, _ = _fly_enu(
-        a["lat"], a["lon"], a["heading"], a["duration"], start_ns, ocean, a["speed"], a["pitch"], a["depth"],
-        float(time_step_s))
-    i = np.arange(east.shape[0])
-    end_e, end_n = east[i, grid.last], north[i, grid.last]
+    n = a["lat"].size
+    end_e, end_n = np.full(n, np.nan), np.full(n, np.nan)
+    inside, converged = np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
+    k_all = int(_n_steps(a["duration"], time_step_s).max(initial=0)) + 1
+    names = ("lat", "lon", "depth", "u", "v")
+    out = {name: np.full((n, k_all), np.nan) for name in names} if track else {}
+    t_out = np.full((n, k_all), np.datetime64("NaT", "ns")) if track else None
+    for rows in batches(a["duration"]):
+        east, north, depth, u, v, times, grid, ins, conv, _ = _fly_enu(
+            *(a[x][rows] for x in ("lat", "lon", "heading", "duration")), start_ns[rows], ocean,
+            *(a[x][rows] for x in ("speed", "pitch", "depth")), float(time_step_s))
+        i = np.arange(rows.size)
+        end_e[rows], end_n[rows] = east[i, grid.last], north[i, grid.last]
+        inside[rows], converged[rows] = ins, conv
+        if track:
+            r, c = np.nonzero(grid.valid)
+            lat, lon = geo.offset(a["lat"][rows][r], a["lon"][rows][r], east[r, c], north[r, c])
+            for name, values in zip(names, (lat, lon, depth[r, c], u[r, c], v[r, c])):
+                out[name][rows[r], c] = values
+            t_out[rows[r], c] = times[r, c]
     end_lat, end_lon = geo.offset(a["lat"], a["lon"], end_e, end_n)
     if not track:
         return Flight(end_lat, end_lon, end_e, end_n, inside, converged)
-    lat = np.full(east.shape, np.nan)
-    lon = np.full(east.shape, np.nan)
-    rows, cols = np.nonzero(grid.valid)
-    lat[rows, cols], lon[rows, cols] = geo.offset(a["lat"][rows], a["lon"][rows], east[rows, cols], north[rows, cols])
-    t = np.where(grid.valid, times, np.datetime64("NaT", "ns"))
-    return Flight(end_lat, end_lon, end_e, end_n, inside, converged, t, lat, lon, depth,
-                  np.where(grid.valid, u, np.nan), np.where(grid.valid, v, np.nan))
+    return Flight(end_lat, end_lon, end_e, end_n, inside, converged, t_out, out["lat"], out["lon"], out["depth"],
+                  out["u"], out["v"])

@@ -97,6 +97,30 @@ def test_aim_lands_on_the_waypoint_through_an_eddy():
     np.testing.assert_allclose(geo.inverse(aim.pred_lat_deg, aim.pred_lon_deg, wlat, wlon)[0], aim.miss_m, atol=1e-3)
 
 
+def test_batches_of_flights_give_the_same_results_as_one(monkeypatch):
+    """Flights go in batches of similar length; every segment's aim and track are its own, so the
+    batch size changes nothing (here 3 against all 20 at once, lengths 0.3-12 km)."""
+    import pipeline.replay.flight as flight
+
+    eddy = RotatingEddy(center_lat_deg=34.0, center_lon_deg=-120.0, radius_m=4000.0, max_speed_mps=0.1)
+    rng = np.random.default_rng(4)
+    lat0, lon0 = 34.0 + rng.normal(0, 0.02, 20), -120.0 + rng.normal(0, 0.02, 20)
+    r, b = rng.uniform(300, 12000, 20), rng.uniform(0, 360, 20)
+    wlat, wlon = geo.offset(lat0, lon0, r * np.sin(np.deg2rad(b)), r * np.cos(np.deg2rad(b)))
+    runs = []
+    for size in (3, 64):
+        monkeypatch.setattr(flight, "BATCH_SEGMENTS", size)
+        aim = aim_ocean(lat0, lon0, wlat, wlon, T0, eddy, ReplayParams())
+        f = fly(lat0, lon0, b, aim.flight_time_s, T0, eddy, speed_mps=U, pitch_deg=26, max_depth_m=60, track=True)
+        runs.append((aim, f))
+    (a1, f1), (a2, f2) = runs
+    for name in ("lat_deg", "lon_deg", "iterations", "miss_m", "flight_time_s", "pred_lat_deg"):
+        np.testing.assert_array_equal(getattr(a1, name), getattr(a2, name), err_msg=name)
+    for name in ("end_lat_deg", "lat_deg", "depth_m", "u_east_mps", "time_utc"):
+        np.testing.assert_array_equal(getattr(f1, name), getattr(f2, name), err_msg=name)
+    assert a1.converged.all() and np.isfinite(f1.lat_deg).sum() > 2000
+
+
 def test_unreachable_and_missing_waypoints_are_flagged():
     wlat, wlon = _wpts()
     wlat = wlat.copy()

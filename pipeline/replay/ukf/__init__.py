@@ -35,7 +35,7 @@ MAX_SEGMENT_M = 50_000.0
 #: the depth nodes' covariance series (32 bytes per 0.2 s step) are kept across calls, the
 #: replay calling segment_ellipses once per mission on nodes the missions share; the least
 #: recently used are dropped beyond this size
-NODE_CACHE_BYTES = 256 * 2**20
+NODE_CACHE_BYTES = 128 * 2**20
 _NODES: OrderedDict[tuple, np.ndarray] = OrderedDict()
 _NODES_LOCK = threading.Lock()
 
