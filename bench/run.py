@@ -7,6 +7,9 @@ tree (driver + workers), sampled every 0.1 s.
 Targets: full run < 180 s on 2 cores, no-op < 5 s, one of N missions < 2/N of the full run plus
 fixed start-up (the no-op run's time: process start, imports, manifest checks), peak memory < 2 GB.
 A one-mission re-run starts no dask cluster (each stage has one task: it runs in the driver).
+Peak memory with many deployments, when ``../shared/data`` is there: four real deployments of
+``catalog/shared`` in one run against the one of them with the heaviest missions alone (it must
+be about the same: bounded by the largest mission, not by the archive).
 """
 
 from __future__ import annotations
@@ -24,6 +27,9 @@ from pipeline.io import read_json
 
 ROOT = Path(__file__).resolve().parents[1]
 DEMO = ROOT / "catalog" / "deployments" / "demo.toml"
+SHARED = ROOT / "catalog" / "shared"
+#: the heaviest missions first (ramses-2016-253-1: a 41 h replayed flight), then three more
+MANY = ("ramses-20160909T2028", "modena-20160909T1758", "ramses-20170516T1345", "salacia-20160919T2028")
 _FIX = re.compile(rb"(GPS Location:\s+-?\d+\.\d\d)(\d)")
 
 
@@ -90,3 +96,18 @@ def main() -> None:
     print(f"peak memory, process tree: full {full_mem / 2**20:.0f} MiB, no-op {noop_mem / 2**20:.0f} MiB, "
           f"one mission {one_mem / 2**20:.0f} MiB   (target < 2048 MiB)")
     print("one-mission re-run: " + "\n".join(one_text.strip().splitlines()[:2]))
+    many_deployments()
+
+
+def many_deployments() -> None:
+    """Peak memory of a run over several deployments against the heaviest one alone."""
+    descriptors = [SHARED / f"{name}.toml" for name in MANY]
+    if not (ROOT.parent / "shared" / "data").is_dir():
+        print("many deployments: ../shared/data not found, skipped")
+        return
+    with tempfile.TemporaryDirectory(prefix="bench-many-") as tmp:
+        one_s, one_mem, _ = timed_run([str(descriptors[0]), "--out", f"{tmp}/one"])
+        all_s, all_mem, _ = timed_run([*map(str, descriptors), "--out", f"{tmp}/all"])
+    print(f"peak memory, process tree: {MANY[0]} alone {one_mem / 2**20:.0f} MiB ({one_s:.0f} s); "
+          f"{len(MANY)} deployments in one run {all_mem / 2**20:.0f} MiB ({all_s:.0f} s)   "
+          f"(target < 2048 MiB, and about the same)")

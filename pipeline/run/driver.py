@@ -19,7 +19,7 @@ from pipeline.errors import PipelineError
 from pipeline.log import get_logger, progress
 from pipeline.run import stages
 from pipeline.run.catalog import Deployment, find_descriptors, load_descriptor
-from pipeline.run.executor import Executor
+from pipeline.run.executor import RECYCLE_DEPLOYMENT_RSS_BYTES, Executor
 from pipeline.run.lock import deployment_lock
 from pipeline.run.manifest import HashCache, Manifest, code_version
 from pipeline.schema import REJECTS, SEGMENTS
@@ -152,6 +152,7 @@ class _DeploymentRun:
                 log.error("%s %s %s failed: %s", self.dep.name, m, stage, res.error)
         self.hashes.save()
         if pending:
+            self.executor.recycle()  # memory stays bounded by the largest mission, not their number
             self._timed(stage, t0)
         return [m for m in missions if m in good]
 
@@ -266,5 +267,7 @@ def run(descriptors: Sequence[Path | Deployment], out: Path | None = None, sched
             if out is not None:
                 dep = dep.with_output(Path(out))
             summary.deployments.append(run_one(dep, executor, missions, lock_wait_s, strict=len(items) == 1))
+            if item is not items[-1]:  # the next deployment's peak is its own, not the sum of all
+                executor.recycle(RECYCLE_DEPLOYMENT_RSS_BYTES)
     summary.seconds = time.perf_counter() - t0
     return summary

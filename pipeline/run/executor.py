@@ -30,6 +30,19 @@ log = get_logger(__name__)
 SCHEDULERS = ("sync", "threads", "local")
 #: memory of one ``local`` worker before its nanny restarts it (a mission needs well under 1 GB)
 WORKER_MEMORY_LIMIT = "4GiB"
+#: resident memory above which a ``local`` worker is restarted between stages: native libraries
+#: keep memory from task to task (rerun-sdk about 2.5 MB per recording written), so without it a
+#: worker's memory grows with the number of missions it has run rather than with the largest one
+RECYCLE_RSS_BYTES = 640 * 2**20
+#: the same between deployments: a worker that ran a replay (caches of the UKF's depth nodes,
+#: numba's compiled kernels) starts the next deployment afresh
+RECYCLE_DEPLOYMENT_RSS_BYTES = 384 * 2**20
+
+
+def _rss_bytes() -> int:
+    import psutil
+
+    return psutil.Process().memory_info().rss
 
 
 def resolve_scheduler(scheduler: str | None) -> str:
@@ -122,6 +135,18 @@ class Executor:
         from distributed import as_completed
 
         return iter(as_completed(futures, loop=self._client.loop))
+
+    def recycle(self, above_bytes: int = RECYCLE_RSS_BYTES) -> list[str]:
+        """Restart the workers of this executor's own ``local`` cluster that hold more than
+        ``above_bytes``; call it while no task runs. Returns their addresses (a ``tcp://``
+        cluster's workers are never touched)."""
+        if self._cluster is None:
+            return []
+        big = sorted(a for a, rss in self._client.run(_rss_bytes).items() if rss > above_bytes)
+        if big:
+            log.info("restarting %d dask worker(s) above %d MiB", len(big), above_bytes // 2**20)
+            self._client.restart_workers(big, timeout=60, raise_for_error=False)
+        return big
 
     def close(self) -> None:
         """Stop what this executor started (an external ``tcp://`` cluster keeps running)."""

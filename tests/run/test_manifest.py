@@ -145,3 +145,15 @@ def test_local_executor_runs_a_lone_task_in_this_process():
         assert ex._client is not None and os.getpid() not in pids
         (after,) = ex.submit_all(os.getpid, [()])  # the cluster is up: it takes lone tasks too
         assert next(iter(ex.as_completed([after]))).result() != os.getpid()
+
+
+def test_recycle_restarts_only_workers_above_the_limit():
+    import os
+
+    with Executor("local", n_workers=1) as ex:
+        assert ex.recycle(0) == []  # no cluster started: nothing to restart
+        before = {f.result() for f in ex.as_completed(ex.submit_all(os.getpid, [(), ()]))}
+        assert ex.recycle(2**40) == []
+        assert len(ex.recycle(0)) == 1
+        after = {f.result() for f in ex.as_completed(ex.submit_all(os.getpid, [(), ()]))}
+        assert len(before) == len(after) == 1 and before != after
