@@ -7,10 +7,11 @@ depths from the surface to below the deepest dive: depth levels down to the firs
 it; ROMS s-levels down to one below the level that lies at or below it in every water column of
 the box (all levels where a column is shallower, or where a segment's dive depth is unknown). A
 subset that leaves out deeper levels says so (``glider_replay_levels_cut``) and samples below
-them as ``outside_depth``. The subset is written once as NetCDF to ``cache_dir/<source>-<key>.nc`` (key: sha256
-of source, variables, box, times and depths) and described in ``deployment_dir/ocean/<mission>.json``
-(what, from where, coverage, sha256, per-segment coverage). A re-run with the same request reads
-nothing. Segments outside the source get ``OutsideTemporalCoverageError`` /
+them as ``outside_depth``. The subset is written once as NetCDF to
+``cache_dir/<source>-<key>.nc`` (key: sha256 of source, variables, box, times and depths) and
+described in ``deployment_dir/ocean/<mission>.json`` (what, from where, coverage, sha256,
+per-segment coverage). A re-run with the same request reads nothing. Segments outside the
+source get ``OutsideTemporalCoverageError`` /
 ``OutsideSpatialCoverageError`` in the record; the others are still fetched.
 """
 

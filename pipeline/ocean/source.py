@@ -77,13 +77,19 @@ def source_paths(spec: OceanSourceSpec) -> list[str]:
     return paths
 
 
+def _time_name(variables, path: str) -> str:
+    """The time variable of one of several files of a source (``ocean_time`` or ``time``)."""
+    name = next((n for n in ("ocean_time", "time") if n in variables), None)
+    if name is None:
+        raise ConfigError(f"{path}: no 'ocean_time' or 'time' variable to join files on")
+    return name
+
+
 def _file_times(path: str) -> np.ndarray:
     """The decoded times (datetime64[ns]) of one local NetCDF file, read with netCDF4 alone
     (cheaper than opening it with xarray)."""
     with netCDF4.Dataset(path) as nc:
-        name = next((n for n in ("ocean_time", "time") if n in nc.variables), None)
-        if name is None:
-            raise ConfigError(f"{path}: no 'ocean_time' or 'time' variable to join files on")
+        name = _time_name(nc.variables, path)
         var = nc[name]
         attrs = {k: var.getncattr(k) for k in ("units", "calendar") if k in var.ncattrs()}
         return decode_times(xr.DataArray(np.ma.filled(var[:], np.nan).astype(float), name=name, attrs=attrs), path)
@@ -117,9 +123,7 @@ def open_dataset(paths: Sequence[str], what: str, retry: bool = True) -> xr.Data
         parts = []
         for p in paths:
             d = xr.open_dataset(p, engine="netcdf4", decode_times=False, chunks={})
-            tname = next((n for n in ("ocean_time", "time") if n in d.variables), None)
-            if tname is None:
-                raise ConfigError(f"{p}: no 'ocean_time' or 'time' variable to join files on")
+            tname = _time_name(d.variables, p)
             secs = (decode_times(d[tname], p) - np.datetime64("1970-01-01", "ns")) / np.timedelta64(1, "s")
             attrs = {**d[tname].attrs, "units": "seconds since 1970-01-01 00:00:00", "calendar": "proleptic_gregorian"}
             parts.append(d.assign_coords({tname: (d[tname].dims, secs, attrs)}))
