@@ -19,10 +19,11 @@ from pathlib import Path
 
 import rerun as rr
 
-from pipeline.export.frames import load_mission, mission_geometry, utc_ns
+from pipeline.export.frames import load_mission, mission_geometry
 from pipeline.export.mcap_writer import write_mcap
 from pipeline.export.rerun_writer import write_rrd
 from pipeline.export.sample import write_synthetic
+from pipeline.schema import utc_ns
 
 N_SEGMENTS = 300
 MCAP_TARGET_MPS = 50_000
