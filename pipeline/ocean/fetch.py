@@ -184,7 +184,8 @@ def _roms_levels_cut(sub: xr.Dataset, reader: GriddedReader, box, max_depth_m: f
     h, water = vert.h_m[j0:j1 + 1, i0:i1 + 1], reader.water[j0:j1 + 1, i0:i1 + 1]
     if not water.any():
         return 0
-    zeta = np.nan_to_num(sub["zeta"].min("ocean_time").values) if "zeta" in sub.variables else np.zeros(h.shape)
+    # loaded in place: the subset's own read then reuses it (one remote read of zeta, not two)
+    zeta = np.nan_to_num(sub["zeta"].load().min("ocean_time").values) if "zeta" in sub.variables else np.zeros(h.shape)
     zeta = np.where(water, zeta, 0.0)  # a lower surface puts every level less deep under it
     under_surface_m = zeta[..., None] - z_levels(vert.s, vert.cs, h, zeta, vert.hc_m, vert.vtransform)
     at_or_below = (under_surface_m >= max_depth_m).sum(axis=-1)[water]  # levels bottom first

@@ -70,13 +70,19 @@ def _hold(path, ready, release):
         release.wait(10)
 
 
-def test_lock_refuses_then_waits(tmp_path):
+def _start_holder(path):
+    """A process holding the deployment lock of ``path`` until ``release`` is set."""
     ctx = mp.get_context("spawn")
     ready, release = ctx.Event(), ctx.Event()
-    holder = ctx.Process(target=_hold, args=(tmp_path, ready, release))
+    holder = ctx.Process(target=_hold, args=(path, ready, release))
     holder.start()
+    assert ready.wait(30)
+    return holder, release
+
+
+def test_lock_refuses_then_waits(tmp_path):
+    holder, release = _start_holder(tmp_path)
     try:
-        assert ready.wait(30)
         with pytest.raises(LockedError, match=rf"another run \(pid {holder.pid}.*--wait"):
             with deployment_lock(tmp_path):
                 pass
@@ -92,11 +98,7 @@ def test_lock_refuses_then_waits(tmp_path):
 
 
 def test_lock_released_by_sigkill(tmp_path):
-    ctx = mp.get_context("spawn")
-    ready, release = ctx.Event(), ctx.Event()
-    holder = ctx.Process(target=_hold, args=(tmp_path, ready, release))
-    holder.start()
-    assert ready.wait(30)
+    holder, _ = _start_holder(tmp_path)
     holder.kill()
     holder.join(10)
     with deployment_lock(tmp_path):  # the kernel dropped the dead holder's lock
