@@ -4,10 +4,10 @@ from TOML and validates them; the CLI builds them from flags. Defaults are the p
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
-from typing import Any
+from typing import Any, get_args
 
 from pipeline.errors import ConfigError
-from pipeline.types import OceanKind, OceanLocation, OnboardForm
+from pipeline.types import OceanKind, OceanLocation, OnboardForm, OnboardSpeed
 
 
 #: A goal waypoint farther than this from L is a bogus or far-off goal (seen in real data: (0, 0)):
@@ -65,7 +65,11 @@ class ReplayParams:
     use_measured_pitch: bool = False
     use_measured_speed: bool = False
     onboard_form: OnboardForm = "firmware"
-    #: None: from the mission's u_use_current_correction (on when unknown)
+    #: the speed A_glider divides by: the glider's own (``firmware``: the segment's
+    #: avg_speed_mps, m_avg_speed where logged; ``speed_mps`` where unknown) or ``constant``
+    #: (the paper's ``speed_mps`` for every segment)
+    onboard_speed: OnboardSpeed = "firmware"
+    #: None: the u_use_current_correction the glider logged, else the mission files', else on
     current_correction: bool | None = None
     #: end segments on whole yos, as a glider does (off in the paper's computation)
     whole_yos: bool = False
@@ -84,8 +88,10 @@ class ReplayParams:
         _positive("replay.time_step_s", self.time_step_s)
         if self.max_iterations < 1:
             raise ConfigError(f"replay.max_iterations must be >= 1, got {self.max_iterations!r}")
-        if self.onboard_form not in ("firmware", "exact"):
-            raise ConfigError(f"replay.onboard_form must be 'firmware' or 'exact', got {self.onboard_form!r}")
+        for name, allowed in (("onboard_form", OnboardForm), ("onboard_speed", OnboardSpeed)):
+            if getattr(self, name) not in get_args(allowed):
+                raise ConfigError(f"replay.{name} must be one of {', '.join(map(repr, get_args(allowed)))}, "
+                                  f"got {getattr(self, name)!r}")
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)

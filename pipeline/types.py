@@ -26,3 +26,24 @@ SourceKind = Literal["slocum", "dockserver", "mission_ma", "mission_mi", "cache"
 #: of a fetched subset whose deeper levels were left out (the source has them: fetch deeper).
 SampleReason = Literal["ok", "land", "outside_time", "outside_space", "below_bottom", "outside_depth"]
 SAMPLE_REASONS: tuple[str, ...] = get_args(SampleReason)
+
+#: Where a surfacing's current in force (``water_v*``) came from (docs/ingest.md).
+WaterVSource = Literal["postfix", "logged_in_dive", "first_fix", "carried", "dialog", "none"]
+WATER_V_SOURCES: tuple[str, ...] = get_args(WaterVSource)
+
+#: Where a glider's own setting (u_use_current_correction, m_avg_speed) came from. Ingest gives
+#: ``binary`` / ``dialog`` / ``previous_segment`` (speed) / ``none``; replay adds ``mission_file``
+#: and ``default`` (the configured value) for the current-correction switch.
+SettingSource = Literal["binary", "dialog", "previous_segment", "mission_file", "default", "none"]
+
+#: Why a glider surfaced (docs/ingest.md "Why it surfaced").
+SurfaceReason = Literal["waypoint", "timer", "yo_count", "science", "mission_end", "abort", "unknown"]
+SURFACE_REASONS: tuple[str, ...] = get_args(SurfaceReason)
+
+#: How a segment was told to be a dive or not: ``x_dr_state`` (1 = underwater logged), the
+#: deployment-relative ``depth`` criterion, or ``unknown`` (no depth either: kept as a dive).
+DiveSource = Literal["x_dr_state", "depth", "unknown"]
+
+#: Which speed the on-board aim (A_glider) divides by: the glider's own (``firmware``: the
+#: segment's ``avg_speed_mps``, else ``speed_mps``) or the paper's constant ``speed_mps``.
+OnboardSpeed = Literal["firmware", "constant"]

@@ -10,7 +10,11 @@ import numpy as np
 import pandas as pd
 
 from pipeline.geo import SLOCUM_NO_VALUE, inverse, nmea_to_decimal
+from pipeline.ingest import firmware as fw
+from pipeline.ingest.firmware import depth_series
+from pipeline.ingest.dives import MAX_SPEED_MPS, dive_columns
 from pipeline.ingest.files import glider_of
+from pipeline.ingest.reasons import binary_reasons
 from pipeline.schema import SEGMENTS, SENSORS, SURFACINGS
 
 
@@ -38,30 +42,11 @@ def _iso(seconds: float) -> str:
     return pd.Timestamp(round(seconds * 1e9), tz="UTC").isoformat()
 
 
-def _last_at_or_before(t_src: np.ndarray, v_src: np.ndarray, t: np.ndarray, t_min: np.ndarray | None = None) -> np.ndarray:
-    """Value of the series (t_src sorted) last updated at or before each t (NaN before the first,
-    or when that update is older than t_min)."""
-    j = np.searchsorted(t_src, t, side="right") - 1
-    out = np.where(j >= 0, v_src[np.clip(j, 0, None)] if len(v_src) else np.nan, np.nan)
-    if t_min is not None and len(t_src):
-        out = np.where((j >= 0) & (t_src[np.clip(j, 0, None)] >= t_min), out, np.nan)
-    return out
 
 
-Sensors = dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]
-_EMPTY = (np.empty(0), np.empty(0), np.empty(0, dtype=np.int32))
-
-
-def _valid(s: Sensors, name: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(time_s, value, file) of a sensor's updates that are not Slocum's no-value marker."""
-    t, v, f = s.get(name, _EMPTY)
-    ok = np.isfinite(v) & (np.abs(v) != SLOCUM_NO_VALUE) & (np.abs(v) < 1e30)
-    return t[ok], v[ok], f[ok]
-
-
-def _at(s: Sensors, name: str, t: np.ndarray, f: np.ndarray) -> np.ndarray:
+def _at(s: fw.Sensors, name: str, t: np.ndarray, f: np.ndarray) -> np.ndarray:
     """The sensor's value in the same record (same time and file) as each (t, f); NaN if none."""
-    ts, vs, fs = s.get(name, _EMPTY)
+    ts, vs, fs = s.get(name, fw.EMPTY)
     out = np.full(len(t), np.nan)
     if len(ts) == 0:
         return out
@@ -73,7 +58,7 @@ def _at(s: Sensors, name: str, t: np.ndarray, f: np.ndarray) -> np.ndarray:
     return out
 
 
-def good_fixes(s: Sensors) -> tuple[pd.DataFrame, pd.DataFrame]:
+def good_fixes(s: fw.Sensors) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Split the m_gps_lat updates of one mission into good fixes and rejected ones.
 
     A good fix has m_gps_lon in the same record, neither is 69696969, the DDMM converts to a
@@ -81,7 +66,7 @@ def good_fixes(s: Sensors) -> tuple[pd.DataFrame, pd.DataFrame]:
     m_gps_full_status, when logged, is 0: it also cycles through 7 during good fixes), and no other file already gave a fix at the same time (sbd + dbd of one
     segment). Returns (fixes: time_s, lat_deg, lon_deg, file; rejects: time_s, file, reason).
     """
-    t, lat_raw, f = s.get("m_gps_lat", _EMPTY)
+    t, lat_raw, f = s.get("m_gps_lat", fw.EMPTY)
     lon_raw = _at(s, "m_gps_lon", t, f)
     lat, lon = nmea_to_decimal(lat_raw), nmea_to_decimal(lon_raw)
     status, full = _at(s, "m_gps_status", t, f), _at(s, "m_gps_full_status", t, f)
@@ -108,16 +93,6 @@ def good_fixes(s: Sensors) -> tuple[pd.DataFrame, pd.DataFrame]:
     return fixes, rejects
 
 
-def depth_series(s: Sensors) -> tuple[np.ndarray, np.ndarray]:
-    """(time_s, depth_m) from m_depth, or from sci_water_pressure (bar x 10 ~ m) when m_depth is absent."""
-    t, d, _ = _valid(s, "m_depth")
-    if len(t) == 0:
-        t, p, _ = _valid(s, "sci_water_pressure")
-        d = 10.0 * p
-    ok = (d > -10) & (d < 12000)
-    return t[ok], d[ok]
-
-
 def label_surfacings(fix_t: np.ndarray, depth_t: np.ndarray, depth_m: np.ndarray, rules: SurfacingRules) -> np.ndarray:
     """0-based surfacing label of every fix (fix_t sorted): a new surfacing starts after a dive."""
     if len(fix_t) == 0:
@@ -134,12 +109,7 @@ def label_surfacings(fix_t: np.ndarray, depth_t: np.ndarray, depth_m: np.ndarray
     return np.concatenate([[0], np.cumsum(dived)])
 
 
-def _held(s: Sensors, name: str, t: np.ndarray, t_min: np.ndarray | None = None) -> np.ndarray:
-    ts, vs, _ = _valid(s, name)
-    return _last_at_or_before(ts, vs, t, t_min)
-
-
-def binary_surfacings(s: Sensors, files: list[str], deployment: str, mission: str,
+def binary_surfacings(s: fw.Sensors, files: list[str], deployment: str, mission: str,
                       rules: SurfacingRules = SurfacingRules()) -> tuple[pd.DataFrame, pd.DataFrame, list[dict]]:
     """Surfacings of one mission from its Slocum sensor series.
 
@@ -162,37 +132,63 @@ def binary_surfacings(s: Sensors, files: list[str], deployment: str, mission: st
     cand = deep_t[np.clip(j, 0, len(deep_t) - 1)] if len(deep_t) else np.full(n, np.inf)
     dive_start = np.where((j < len(deep_t)) & (cand < t_next), cand, t_last)
     prev_last = np.concatenate([[-np.inf], t_last[:-1]])
-    lead = t_first - rules.water_v_lead_s
     lat_f, lon_f = fixes["lat_deg"].to_numpy(), fixes["lon_deg"].to_numpy()
+    wlat = nmea_to_decimal(fw.setting_at(s, "c_wpt_lat", dive_start))
+    wlon = nmea_to_decimal(fw.setting_at(s, "c_wpt_lon", dive_start))
+    unset = (wlat == 0.0) & (wlon == 0.0)  # c_wpt_* 0/0: no waypoint set
+    wlat, wlon = np.where(unset, np.nan, wlat), np.where(unset, np.nan, wlon)
+    # DR position on arrival: the last m_lat/m_lon before the first fix (the fix record resets it)
+    before = t_first - fw.SAME_RECORD_S
+    dr_lat = nmea_to_decimal(fw.held(*fw.valid(s, "m_lat")[:2], before, prev_last))
+    dr_lon = nmea_to_decimal(fw.held(*fw.valid(s, "m_lon")[:2], before, prev_last))
+    cur = fw.current_in_force(s, t_first, dive_start, rules.water_v_lead_s)
+    corr = fw.setting_at(s, "u_use_current_correction", dive_start)
+    speed = fw.setting_at(s, "m_avg_speed", dive_start)
+    speed = np.where((speed > 0) & (speed < MAX_SPEED_MPS), speed, np.nan)
+    reason, reason_src = binary_reasons(n, *fw.valid(s, "x_hit_a_waypoint")[:2], t_last[:-1], t_first[1:])
     surf = pd.DataFrame({
         "deployment": deployment, "glider": glider_of(mission), "mission": mission,
         "surfacing_id": np.arange(n, dtype=np.int32),
         "time_utc": _utc(t_first), "gps_lat_deg": lat_f[first], "gps_lon_deg": lon_f[first],
         "last_fix_time_utc": _utc(t_last), "last_fix_lat_deg": lat_f[last], "last_fix_lon_deg": lon_f[last],
         "n_fixes": (last - first + 1).astype(np.int32),
-        "dr_lat_deg": nmea_to_decimal(_held(s, "m_lat", t_first, prev_last)),
-        "dr_lon_deg": nmea_to_decimal(_held(s, "m_lon", t_first, prev_last)),
-        "wpt_lat_deg": nmea_to_decimal(_held(s, "c_wpt_lat", dive_start)),
-        "wpt_lon_deg": nmea_to_decimal(_held(s, "c_wpt_lon", dive_start)),
-        "wpt_range_m": np.nan, "wpt_bearing_deg": np.nan,
-        "water_vx_mps": _held(s, "m_water_vx", dive_start, lead),
-        "water_vy_mps": _held(s, "m_water_vy", dive_start, lead),
+        "dr_lat_deg": dr_lat, "dr_lon_deg": dr_lon,
+        "wpt_lat_deg": wlat, "wpt_lon_deg": wlon, "wpt_range_m": np.nan, "wpt_bearing_deg": np.nan,
+        "water_vx_mps": cur["water_vx_mps"], "water_vy_mps": cur["water_vy_mps"],
+        "water_v_source": cur["water_v_source"],
+        "first_fix_water_vx_mps": cur["first_fix_water_vx_mps"], "first_fix_water_vy_mps": cur["first_fix_water_vy_mps"],
+        "current_correction": pd.array(np.where(np.isfinite(corr), corr != 0, None), dtype="boolean"),
+        "current_correction_source": np.where(np.isfinite(corr), "binary", "none"),
+        "avg_speed_mps": speed, "avg_speed_source": np.where(np.isfinite(speed), "binary", "none"),
+        "surface_reason": reason, "surface_reason_source": reason_src,
         "because": "", "source_kind": "slocum",
         "source_file": [files[k] for k in fixes["file"].to_numpy()[first]],
     })
-    unset = (surf["wpt_lat_deg"] == 0.0) & (surf["wpt_lon_deg"] == 0.0)  # c_wpt_* 0/0: no waypoint set
-    surf.loc[unset, ["wpt_lat_deg", "wpt_lon_deg"]] = np.nan
-    return surf, _water_v_sensors(s, files, deployment, mission, lead, dive_start), rejects
+    w0, w1 = fw.stay_windows(t_first, rules.water_v_lead_s)
+    return finish_surfacings(surf), _water_v_sensors(s, files, deployment, mission, w0, w1), rejects
 
 
-def _water_v_sensors(s: Sensors, files, deployment, mission, window_start, window_end) -> pd.DataFrame:
+def finish_surfacings(surf: pd.DataFrame) -> pd.DataFrame:
+    """Columns derived from the others: ``dr_error_m`` (geodesic first fix - DR position)."""
+    surf = surf.copy()
+    ok = surf[["gps_lat_deg", "gps_lon_deg", "dr_lat_deg", "dr_lon_deg"]].notna().all(axis=1).to_numpy()
+    err = np.full(len(surf), np.nan)
+    if ok.any():
+        err[ok] = np.asarray(inverse(surf["gps_lat_deg"].to_numpy(float)[ok], surf["gps_lon_deg"].to_numpy(float)[ok],
+                                     surf["dr_lat_deg"].to_numpy(float)[ok], surf["dr_lon_deg"].to_numpy(float)[ok])[0],
+                             float).reshape(-1)
+    surf["dr_error_m"] = err
+    return surf
+
+
+def _water_v_sensors(s: fw.Sensors, files, deployment, mission, window_start, window_end) -> pd.DataFrame:
     """Every m_water_vx / m_water_vy update as SENSORS rows; surfacing_id is the surfacing whose
-    window (first fix - lead .. dive start) holds it, else -1; line is 0 (binary file)."""
+    stay window (first fix - lead .. next first fix - lead) holds it, else -1; line is 0."""
     frames = []
     for name in ("m_water_vx", "m_water_vy"):
-        t, v, f = _valid(s, name)
+        t, v, f = fw.valid(s, name)
         k = np.searchsorted(window_start, t, side="right") - 1
-        inside = (k >= 0) & (t <= window_end[np.clip(k, 0, None)]) if len(window_end) else np.zeros(len(t), bool)
+        inside = (k >= 0) & (t < window_end[np.clip(k, 0, None)]) if len(window_end) else np.zeros(len(t), bool)
         frames.append(pd.DataFrame({
             "deployment": deployment, "glider": glider_of(mission), "mission": mission,
             "surfacing_id": np.where(inside, k, -1).astype(np.int32),
@@ -202,18 +198,17 @@ def _water_v_sensors(s: Sensors, files, deployment, mission, window_start, windo
     return pd.concat(frames, ignore_index=True)[SENSORS.names]
 
 
-def segments(surf: pd.DataFrame, sensors: Sensors | None = None) -> pd.DataFrame:
+def segments(surf: pd.DataFrame, sensors: fw.Sensors | None = None, rules: SurfacingRules = SurfacingRules()) -> pd.DataFrame:
     """Segments of one mission from its time-ordered surfacings (segment i: surfacing i -> i+1);
     measured max depth / pitch / heading / speed from the Slocum sensor series when given.
 
-    The current estimate held at the dive is the surfacing's published value, else the last one
-    published earlier in the mission (the glider keeps its estimate until it computes a new one).
+    The current in force, the switch and the speed are the start surfacing's (ingest resolved
+    them, carried values included); whether the segment is a dive, the fallback speed and the
+    realised current come from :func:`pipeline.ingest.dives.dive_columns`.
     """
     s = surf.reset_index(drop=True)
     n = max(len(s) - 1, 0)
     a, b = s.iloc[:n], s.iloc[1:n + 1]
-    vx = s["water_vx_mps"].ffill().to_numpy()[:n]
-    vy = s["water_vy_mps"].ffill().to_numpy()[:n]
     t0 = pd.DatetimeIndex(a["last_fix_time_utc"]).asi8 / 1e9
     t1 = pd.DatetimeIndex(b["time_utc"]).asi8 / 1e9
     rng, _ = inverse(a["last_fix_lat_deg"], a["last_fix_lon_deg"], a["wpt_lat_deg"], a["wpt_lon_deg"])
@@ -225,12 +220,22 @@ def segments(surf: pd.DataFrame, sensors: Sensors | None = None) -> pd.DataFrame
         "start_lat_deg": a["last_fix_lat_deg"].to_numpy(), "start_lon_deg": a["last_fix_lon_deg"].to_numpy(),
         "wpt_lat_deg": a["wpt_lat_deg"].to_numpy(), "wpt_lon_deg": a["wpt_lon_deg"].to_numpy(),
         "end_lat_deg": b["gps_lat_deg"].to_numpy(), "end_lon_deg": b["gps_lon_deg"].to_numpy(),
-        "water_vx_mps": vx, "water_vy_mps": vy,
+        "water_vx_mps": a["water_vx_mps"].to_numpy(float), "water_vy_mps": a["water_vy_mps"].to_numpy(float),
+        "water_v_source": a["water_v_source"].to_numpy(object),
+        "realised_water_vx_mps": b["first_fix_water_vx_mps"].to_numpy(float),
+        "realised_water_vy_mps": b["first_fix_water_vy_mps"].to_numpy(float),
+        "current_correction": a["current_correction"].array,
+        "current_correction_source": a["current_correction_source"].to_numpy(object),
+        "end_dr_lat_deg": b["dr_lat_deg"].to_numpy(float), "end_dr_lon_deg": b["dr_lon_deg"].to_numpy(float),
+        "dr_error_m": b["dr_error_m"].to_numpy(float),
+        "surface_reason": b["surface_reason"].to_numpy(object),
         "duration_s": t1 - t0,
         "range_wpt_m": np.asarray(rng, float).reshape(-1)[:n],
     })
-    stats = _measured(sensors, t0, t1)
-    for k, v in stats.items():
+    for k, v in _measured(sensors, t0, t1).items():
+        seg[k] = v
+    for k, v in dive_columns(seg, a["avg_speed_mps"].to_numpy(float), a["avg_speed_source"].to_numpy(object),
+                             sensors, t0, t1, rules.dive_depth_m).items():
         seg[k] = v
     return seg[SEGMENTS.names]
 
@@ -241,7 +246,7 @@ def _per_segment(t: np.ndarray, s0: np.ndarray, s1: np.ndarray) -> tuple[np.ndar
     return k, (k >= 0) & (t < s1[np.clip(k, 0, None)])
 
 
-def _measured(s: Sensors | None, s0: np.ndarray, s1: np.ndarray) -> dict[str, np.ndarray]:
+def _measured(s: fw.Sensors | None, s0: np.ndarray, s1: np.ndarray) -> dict[str, np.ndarray]:
     """Per-segment measured summaries over updates with s0 < time < s1 (s since 1970, vectorised)."""
     n = len(s0)
     out = {k: np.full(n, np.nan) for k in ("max_depth_m", "pitch_dive_deg", "pitch_climb_deg", "heading_deg", "speed_mps")}
@@ -254,15 +259,15 @@ def _measured(s: Sensors | None, s0: np.ndarray, s1: np.ndarray) -> dict[str, np
 
     g = grouped(*depth_series(s)).max()
     out["max_depth_m"][g.index.to_numpy()] = g.to_numpy()
-    t, p, _ = _valid(s, "m_pitch")
+    t, p, _ = fw.valid(s, "m_pitch")
     p = np.rad2deg(p)
     for key, sel in (("pitch_dive_deg", p < -5.0), ("pitch_climb_deg", p > 5.0)):
         g = grouped(t[sel], p[sel]).median()
         out[key][g.index.to_numpy()] = g.to_numpy()
-    t, h, _ = _valid(s, "m_heading")
+    t, h, _ = fw.valid(s, "m_heading")
     gs, gc = grouped(t, np.sin(h)).mean(), grouped(t, np.cos(h)).mean()
     out["heading_deg"][gs.index.to_numpy()] = np.mod(np.rad2deg(np.arctan2(gs.to_numpy(), gc.to_numpy())), 360.0)
-    t, v, _ = _valid(s, "m_speed")
+    t, v, _ = fw.valid(s, "m_speed")
     g = grouped(t, v).mean()
     out["speed_mps"][g.index.to_numpy()] = g.to_numpy()
     return out

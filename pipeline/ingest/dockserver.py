@@ -20,7 +20,10 @@ import numpy as np
 import pandas as pd
 
 from pipeline.geo import SLOCUM_NO_VALUE, nmea_to_decimal
+from pipeline.ingest.build import finish_surfacings
+from pipeline.ingest.dives import MAX_SPEED_MPS
 from pipeline.ingest.files import UNASSIGNED, mission_from_full_filename
+from pipeline.ingest.reasons import reason_from_because
 from pipeline.schema import SENSORS, SURFACINGS
 
 _NUM = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
@@ -33,8 +36,9 @@ _GPS = re.compile(rf"^\s*GPS\s+(Location|TooFar|Invalid)\s*:\s*{_POS}")
 _SENSOR = re.compile(rf"^\s*sensor:\s*([A-Za-z_]\w*)\(([^()]*)\)=({_NUM})\s+({_NUM})\s+secs ago\s*$")
 _WPT = re.compile(rf"^\s*Waypoint:\s*\(\s*({_NUM})\s*,\s*({_NUM})\s*\)\s*Range:\s*({_NUM})\s*m,\s*"
                   rf"Bearing:\s*({_NUM})\s*deg,\s*Age:\s*(\S+)\s*$")
-_BECAUSE = re.compile(r"^\s*Because:\s*(.*?)\s*(?:\[.*\])?\s*$")
+_BECAUSE = re.compile(r"^\s*Because:\s*((.*?)\s*(?:\[.*\])?)\s*$")
 _MISSION = re.compile(r"^\s*MissionName:\s*(\S+)\s+MissionNum:\s*(\S+)")
+_BECAUSE_TEXT = re.compile(r"\s*\[.*\]\s*$")
 #: ages at or above this are "no value" (1e+308 secs ago)
 _NO_AGE = 1e300
 #: dialogs whose fixes differ by at most this are the same fix
@@ -120,7 +124,7 @@ def parse_dialogs(path: Path) -> tuple[list[Dialog], list[dict]]:
             dialogs.append(cur)
             pending_because, pending_mission = "", ""
         elif (m := _BECAUSE.match(line)) and word == "Because":
-            pending_because = m[1]
+            pending_because = m[1]  # with its [behavior ... start_when = K] part: reasons.reason_from_because
         elif (m := _MISSION.match(line)):
             pending_mission = mission_from_full_filename(m[2]) or ""
             if not pending_mission:
@@ -162,6 +166,25 @@ def parse_dialogs(path: Path) -> tuple[list[Dialog], list[dict]]:
         else:
             rej(n, f"malformed {word} line")
     return dialogs, rejects
+
+
+def _firmware(sens: dict[str, float], because: str) -> dict[str, object]:
+    """The surfacing columns a dialog's ``sensor:`` lines and ``Because:`` give: the current it
+    prints (the one in force when the dialog ran), u_use_current_correction, m_avg_speed, and
+    the surface reason."""
+    vx, vy = sens.get("m_water_vx", np.nan), sens.get("m_water_vy", np.nan)
+    corr, speed = sens.get("u_use_current_correction", np.nan), sens.get("m_avg_speed", np.nan)
+    have_v = np.isfinite(vx) and np.isfinite(vy)
+    return {
+        "water_vx_mps": vx, "water_vy_mps": vy, "water_v_source": "dialog" if have_v else "none",
+        "first_fix_water_vx_mps": np.nan, "first_fix_water_vy_mps": np.nan,
+        "current_correction": bool(corr != 0) if np.isfinite(corr) else None,
+        "current_correction_source": "dialog" if np.isfinite(corr) else "none",
+        "avg_speed_mps": speed if 0 < speed < MAX_SPEED_MPS else np.nan,
+        "avg_speed_source": "dialog" if 0 < speed < MAX_SPEED_MPS else "none",
+        "surface_reason": reason_from_because(because) if because else "unknown",
+        "surface_reason_source": "dialog" if because else "none",
+    }
 
 
 def parse_log(path: Path, deployment: str) -> LogParse:
@@ -206,10 +229,11 @@ def parse_log(path: Path, deployment: str) -> LogParse:
             "dr_lat_deg": dr[0] if dr else np.nan, "dr_lon_deg": dr[1] if dr else np.nan,
             "wpt_lat_deg": wpt[0] if wpt else np.nan, "wpt_lon_deg": wpt[1] if wpt else np.nan,
             "wpt_range_m": wpt[2] if wpt else np.nan, "wpt_bearing_deg": wpt[3] if wpt else np.nan,
-            "water_vx_mps": sens.get("m_water_vx", np.nan), "water_vy_mps": sens.get("m_water_vy", np.nan),
-            "because": because, "source_kind": "dockserver", "source_file": str(path),
+            **_firmware(sens, because),
+            "because": _BECAUSE_TEXT.sub("", because).strip(), "source_kind": "dockserver", "source_file": str(path),
         })
-    surf = pd.DataFrame(rows, columns=SURFACINGS.names)
+    surf = finish_surfacings(pd.DataFrame(rows, columns=[c for c in SURFACINGS.names if c != "dr_error_m"]))
+    surf["current_correction"] = surf["current_correction"].astype("boolean")
     sensors = pd.DataFrame(sensor_rows, columns=["surfacing_id", "mission", "glider", "line", "sensor", "units",
                                                  "value", "age_s", "curr_s"])
     sensors["mission"] = sensors["mission"].replace("", UNASSIGNED)

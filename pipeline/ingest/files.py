@@ -108,6 +108,22 @@ def glider_of(mission: str) -> str:
     return mission.rsplit("-", 3)[0] if mission.count("-") >= 3 else mission
 
 
+def mission_order(mission: str) -> tuple[str, int, int, int]:
+    """Sort key of a mission id: glider, then year, day of year and mission number (ids that do
+    not have that shape sort first)."""
+    parts = mission.rsplit("-", 3)
+    if len(parts) == 4 and all(p.isdigit() for p in parts[1:]):
+        return parts[0], int(parts[1]), int(parts[2]), int(parts[3])
+    return mission, -1, -1, -1
+
+
+def previous_missions(missions: Iterable[str]) -> dict[str, str]:
+    """Each mission's predecessor of the same glider (the current a glider holds is carried from
+    it, docs/ingest.md); missions that are the first of their glider are left out."""
+    ordered = sorted({m for m in missions if m and m != UNASSIGNED}, key=mission_order)
+    return {b: a for a, b in zip(ordered, ordered[1:]) if glider_of(a) == glider_of(b)}
+
+
 def read_header(path: Path) -> dict[str, str]:
     """The ASCII header of a Slocum binary (plain or compressed) as a dict of strings.
 

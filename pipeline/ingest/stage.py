@@ -12,9 +12,11 @@ import numpy as np
 import pandas as pd
 
 from pipeline.errors import MissingCacheError
-from pipeline.ingest.build import SurfacingRules, binary_surfacings, order_surfacings, segments
+from pipeline.ingest.build import SurfacingRules, binary_surfacings, finish_surfacings, order_surfacings, segments
 from pipeline.ingest.dockserver import SAME_FIX_S, parse_log
-from pipeline.ingest.files import UNASSIGNED, CacheDir, classify, discover, file_mission, find_cache_dirs
+from pipeline.ingest.files import (UNASSIGNED, CacheDir, classify, discover, file_mission, find_cache_dirs, mission_order,
+                                   previous_missions)
+from pipeline.ingest.firmware import carry_forward
 from pipeline.ingest.missions import parse_mission_file
 from pipeline.ingest.slocum import read_binaries
 from pipeline.io import read_table, write_table
@@ -80,12 +82,17 @@ def _merge_stays(dialogs: pd.DataFrame, min_dive_s: float) -> tuple[pd.DataFrame
         out[col] = d.loc[last, col].to_numpy()
     out["n_fixes"] = (g["n_fixes"].sum() - pd.Series(repeat).groupby(label, sort=False).sum()).to_numpy(np.int32)
     out["because"] = d["because"].replace("", np.nan).groupby(label, sort=False).first().fillna("").to_numpy()
+    told = d["surface_reason"].where(d["surface_reason_source"] == "dialog")
+    out["surface_reason"] = told.groupby(label, sort=False).first().reindex(np.unique(label)).fillna("unknown").to_numpy()
+    out["surface_reason_source"] = np.where(out["surface_reason"] == "unknown", "none", "dialog")
     with_wpt = d[d["wpt_lat_deg"].notna()].groupby(label[d["wpt_lat_deg"].notna().to_numpy()], sort=False).tail(1)
     at = pd.Series(np.searchsorted(np.unique(label), label[with_wpt.index]), dtype=np.int64)
     for col in ("wpt_lat_deg", "wpt_lon_deg", "wpt_range_m", "wpt_bearing_deg"):
         out.loc[at.to_numpy(), col] = with_wpt[col].to_numpy()
-    for col in ("water_vx_mps", "water_vy_mps"):
-        out[col] = g[col].last().to_numpy()
+    for col in _LAST_PRINTED:  # what the last dialog of the stay printed
+        out[col] = d[col].where(d[col].notna()).groupby(label, sort=False).last().reindex(np.unique(label)).to_numpy()
+    out["water_v_source"] = np.where(out["water_vx_mps"].notna() & out["water_vy_mps"].notna(), "dialog", "none")
+    out["current_correction"] = out["current_correction"].astype("boolean")
     folded = np.setdiff1d(np.arange(len(d)), first)
     rep = d.loc[first].set_index(label[first])
     rejects = [{"mission": d.at[i, "mission"], "source_file": d.at[i, "source_file"],
@@ -115,16 +122,37 @@ def _merge_dialogs(binary: pd.DataFrame, dialog: pd.DataFrame) -> tuple[pd.DataF
     rejects = []
     for i in np.flatnonzero(hit):
         j, d = int(k[i]), dialog.iloc[i]
-        for col in ("because", "dr_lat_deg", "dr_lon_deg", "wpt_range_m", "wpt_bearing_deg", "wpt_lat_deg",
-                    "wpt_lon_deg", "water_vx_mps", "water_vy_mps"):
-            cur = b.at[j, col]
-            if (isinstance(cur, str) and not cur) or (not isinstance(cur, str) and not np.isfinite(cur)):
-                b.at[j, col] = d[col]
+        for cols, source in _FILLED_BY_DIALOG:
+            if _missing(b.at[j, cols[0]]) and not _missing(d[cols[0]]):
+                for col in cols:
+                    b.at[j, col] = d[col]
+                if source:
+                    b.at[j, source] = d[source]
+        if d["surface_reason_source"] == "dialog":  # the firmware's own word beats what the binaries suggest
+            b.at[j, "surface_reason"], b.at[j, "surface_reason_source"] = d["surface_reason"], "dialog"
         merged[i] = j
         rejects.append({"mission": d["mission"], "source_file": d["source_file"], "position": f"time {d['time_utc'].isoformat()}",
                         "kind": "surfacing", "reason": f"same surfacing as the binary one at {b.at[j, 'time_utc'].isoformat()} (merged into it)"})
     rest = dialog.iloc[np.flatnonzero(~hit)]
     return pd.concat([b, rest], ignore_index=True), rejects, merged
+
+
+#: dialog columns a merged stay takes from the last dialog that printed them
+_LAST_PRINTED = ("water_vx_mps", "water_vy_mps", "current_correction", "current_correction_source", "avg_speed_mps",
+                 "avg_speed_source")
+#: (columns, their source column) a dialog fills in a binary surfacing that lacks them
+_FILLED_BY_DIALOG = (
+    (("because",), ""), (("dr_lat_deg", "dr_lon_deg"), ""), (("wpt_range_m", "wpt_bearing_deg"), ""),
+    (("wpt_lat_deg", "wpt_lon_deg"), ""), (("water_vx_mps", "water_vy_mps"), "water_v_source"),
+    (("current_correction",), "current_correction_source"), (("avg_speed_mps",), "avg_speed_source"),
+)
+
+
+def _missing(value) -> bool:
+    """An empty string, NaN or null: nothing known."""
+    if isinstance(value, str):
+        return not value
+    return value is None or value is pd.NA or (isinstance(value, float) and not np.isfinite(value))
 
 
 class _Collected:
@@ -156,9 +184,12 @@ def _collect_logs(logs: list[Path], deployment: str, got: _Collected) -> None:
             got.add(mission, sens=se, src=i)
 
 
-def _mission_tables(mission: str, got: _Collected, series, deployment: str, rules: SurfacingRules) -> dict[str, pd.DataFrame]:
+def _mission_tables(mission: str, got: _Collected, series, deployment: str, rules: SurfacingRules,
+                    start_current: tuple[float, float] | None = None) -> dict[str, pd.DataFrame]:
     """The four partition tables of one mission: binary and dialog surfacings merged, time-ordered
-    and renumbered; sensors pointed at the renumbered surfacings; segments."""
+    and renumbered, surfacings without a current of their own given the latest earlier one
+    (``start_current``: what the glider held at the end of its previous mission); sensors
+    pointed at the renumbered surfacings; segments."""
     parts = got.surf.get(mission, [])
     binary = next((p for p in parts if (p["_src"] == 0).all()), pd.DataFrame())
     dialogs = pd.concat([p for p in parts if not (p["_src"] == 0).all()] or [pd.DataFrame()], ignore_index=True)
@@ -177,6 +208,11 @@ def _mission_tables(mission: str, got: _Collected, series, deployment: str, rule
     both, mrej, merged = _merge_dialogs(binary, dialogs)
     got.rejects.setdefault(mission, []).extend(mrej)
     s = order_surfacings(both) if not both.empty else empty_frame(SURFACINGS)
+    if len(s):
+        s["water_vx_mps"], s["water_vy_mps"], s["water_v_source"] = carry_forward(
+            s["water_vx_mps"].to_numpy(float), s["water_vy_mps"].to_numpy(float),
+            s["water_v_source"].to_numpy(object), start_current)
+        s = finish_surfacings(s)[SURFACINGS.names]
     if not both.empty:
         new_id = np.empty(len(both), dtype=np.int64)
         new_id[both.sort_values("time_utc", kind="stable").index.to_numpy()] = np.arange(len(both))
@@ -189,7 +225,7 @@ def _mission_tables(mission: str, got: _Collected, series, deployment: str, rule
         sensors = sensors.merge(keys, on=["_src", "_key"], how="left")
         sensors["surfacing_id"] = np.where(sensors["_key"] >= 0, sensors["_new"].fillna(-1), -1)
     return {SURFACINGS.name: s,
-            SEGMENTS.name: segments(s, series) if len(s) > 1 else empty_frame(SEGMENTS),
+            SEGMENTS.name: segments(s, series, rules) if len(s) > 1 else empty_frame(SEGMENTS),
             REJECTS.name: _frame(REJECTS, got.rejects.get(mission, []), deployment=deployment),
             SENSORS.name: _frame(SENSORS, sensors.astype({"surfacing_id": np.int32}))}
 
@@ -217,13 +253,19 @@ def ingest(sources: Sequence[Path | str], deployment: str, out_dir: Path, cache_
     files = discover(sources)
     kinds = {p: classify(p) for p in files}
     slocum = [p for p in files if kinds[p] == "slocum"]
+    of = {p: file_mission(p) or UNASSIGNED for p in slocum}
+    previous = previous_missions(of.values())
+    context: list[Path] = []  # the previous mission's files: the current the glider held when m began
     if missions is not None:
-        slocum = [p for p in slocum if (file_mission(p) or UNASSIGNED) in missions]
-    dirs = find_cache_dirs(slocum, cache_dirs)
+        before = {previous[m] for m in missions if m in previous} - set(missions)
+        context = [p for p in slocum if of[p] in before]
+        slocum = [p for p in slocum if of[p] in missions]
+    dirs = find_cache_dirs(slocum + context, cache_dirs)
     res = IngestResult(dep_dir, cache_dirs=[str(d) for d in dirs])
     with CacheDir(dirs) as cache:
-        read = read_binaries(slocum, cache)
-    res.missing_caches = read.missing
+        read = read_binaries(slocum + context, cache)
+    wanted = {str(p) for p in slocum}
+    res.missing_caches = {c: fs for c, fs in read.missing.items() if any(f in wanted for f in fs)}
     got = _Collected()
     for r in read.rejects:
         if r["reason"].startswith("sensor-list cache"):
@@ -242,9 +284,14 @@ def ingest(sources: Sequence[Path | str], deployment: str, out_dir: Path, cache_
         sets.append(st)
         got.add(UNASSIGNED, rejects=rj)
     res.n_files = len(slocum) + len(logs) + len(mission_files)
-    todo = sorted(set(got.surf) | set(got.rejects) | set(got.sens))
-    fresh = {m: _mission_tables(m, got, read.series.get(m), deployment, rules)
-             for m in todo if missions is None or m in missions}
+    todo = sorted(set(got.surf) | set(got.rejects) | set(got.sens), key=mission_order)
+    previous.update(previous_missions(todo))
+    built: dict[str, dict[str, pd.DataFrame]] = {}
+    for m in todo:  # in mission order: each mission starts with what the previous one ended with
+        before = built.get(previous.get(m, ""), {}).get(SURFACINGS.name)
+        start = tuple(before[["water_vx_mps", "water_vy_mps"]].iloc[-1]) if before is not None and len(before) else None
+        built[m] = _mission_tables(m, got, read.series.get(m), deployment, rules, start)
+    fresh = {m: t for m, t in built.items() if missions is None or m in missions}
     for m, t in fresh.items():
         res.n_surfacings += len(t[SURFACINGS.name])
         res.n_segments += len(t[SEGMENTS.name])

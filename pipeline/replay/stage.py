@@ -35,7 +35,7 @@ TRACK_EVERY_S = 60.0
 MAX_FLIGHT_S = 86400.0
 
 #: flags a replay row may carry (docs/statistics.md explains them)
-FLAGS = ("no_waypoint", "no_start_fix", "no_end_fix", "wpt_out_of_reach", "no_current_estimate",
+FLAGS = ("not_a_dive", "no_waypoint", "no_start_fix", "no_end_fix", "wpt_out_of_reach", "no_current_estimate",
          "no_onboard_solution", "not_converged", "outside_ocean", "pred_glider_outside_ocean")
 
 
@@ -45,22 +45,44 @@ def mission_ids(deployment_dir: Path) -> list[str]:
     return sorted(p.parent.name for p in root.glob("*/segments.parquet") if p.parent.name != "_unassigned")
 
 
-def current_correction(deployment_dir: Path, params: ReplayParams) -> bool:
-    """``params.current_correction``, else the mission files' ``u_use_current_correction``
-    (settings.parquet; on when unknown; when files disagree, on unless every value is 0)."""
-    if params.current_correction is not None:
-        return bool(params.current_correction)
+def mission_file_correction(deployment_dir: Path) -> bool | None:
+    """The mission files' ``u_use_current_correction`` (settings.parquet; when files disagree, on
+    unless every value is 0); None when they do not set it."""
     path = Path(deployment_dir) / SETTINGS.path
     if not path.exists():
-        return True
+        return None
     settings = read_table(path)
     values = settings.loc[settings["name"] == "u_use_current_correction", "value"].dropna()
     if values.empty:
-        return True
+        return None
     if values.nunique() > 1:
         log.warning("%s: u_use_current_correction differs between mission files (%s); using on unless all are 0",
                     path, sorted(values.unique()))
     return bool((values != 0).any())
+
+
+def resolve_correction(seg: pd.DataFrame, params: ReplayParams, mission_files: bool | None
+                       ) -> tuple[np.ndarray, np.ndarray]:
+    """Per segment, the u_use_current_correction the on-board aim used and where it came from:
+    ``[replay] current_correction`` when set (``config``), else what the glider logged
+    (``binary`` / ``dialog``), else the mission files (``mission_file``), else on (``default``)."""
+    n = len(seg)
+    if params.current_correction is not None:
+        return np.full(n, bool(params.current_correction)), np.full(n, "config", dtype=object)
+    logged = seg["current_correction"].astype("boolean")
+    value = logged.fillna(True if mission_files is None else mission_files).to_numpy(bool)
+    source = np.where(logged.notna().to_numpy(), seg["current_correction_source"].to_numpy(object),
+                      "default" if mission_files is None else "mission_file").astype(object)
+    return value, source
+
+
+def onboard_speed(seg: pd.DataFrame, params: ReplayParams) -> np.ndarray:
+    """Per segment, the speed U the on-board aim divides by (m/s): the glider's own
+    ``avg_speed_mps`` (``onboard_speed = "firmware"``) where known, else ``speed_mps``."""
+    if params.onboard_speed == "constant":
+        return np.full(len(seg), params.speed_mps)
+    own = seg["avg_speed_mps"].to_numpy(float)
+    return np.where(np.isfinite(own) & (own > 0), own, params.speed_mps)
 
 
 def _ocean_for(deployment_dir: Path, mission: str, ocean: OceanReader | None) -> OceanReader:
@@ -113,8 +135,8 @@ def _aimable(seg: pd.DataFrame, speed_mps: np.ndarray) -> tuple[np.ndarray, np.n
     return have_l & ~np.isnat(t0), have_w, reach
 
 
-def replay_segments(seg: pd.DataFrame, ocean: OceanReader | None, params: ReplayParams, correction: bool
-                    ) -> tuple[pd.DataFrame, pd.DataFrame]:
+def replay_segments(seg: pd.DataFrame, ocean: OceanReader | None, params: ReplayParams,
+                    mission_files: bool | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Replay the segments of one mission.
 
     Parameters
@@ -124,8 +146,9 @@ def replay_segments(seg: pd.DataFrame, ocean: OceanReader | None, params: Replay
     ocean : OceanReader or None
         Currents for A_ocean and the predictions (None only when no segment can be aimed).
     params : ReplayParams
-    correction : bool
-        Whether the on-board aim used the current (u_use_current_correction).
+    mission_files : bool or None
+        The mission files' u_use_current_correction (:func:`mission_file_correction`), for the
+        segments whose own switch was not logged.
 
     Returns
     -------
@@ -144,8 +167,11 @@ def replay_segments(seg: pd.DataFrame, ocean: OceanReader | None, params: Replay
     use = have_l & have_w & reach
 
     gl_lat, gl_lon = np.full(n, np.nan), np.full(n, np.nan)
+    correction, correction_src = resolve_correction(seg, params, mission_files)
+    u_onboard = onboard_speed(seg, params)
     gl_lat[use], gl_lon[use] = aim_glider(la[use], lo[use], wa[use], wo[use], vx[use], vy[use],
-                                          speed_mps=speed[use], form=params.onboard_form, correction=correction)
+                                          speed_mps=u_onboard[use], form=params.onboard_form,
+                                          correction=correction[use])
     aim = aim_ocean(np.where(use, la, np.nan), lo, wa, wo, t0, ocean, params, depth, speed_mps=speed,
                     pitch_deg=pitch)
     nan = np.full(n, np.nan)
@@ -190,13 +216,14 @@ def replay_segments(seg: pd.DataFrame, ocean: OceanReader | None, params: Replay
         "actual_error_m": actual,
         "heading_offset_deg": np.where(np.isfinite(heading), geo.wrap180(b_g - heading), np.nan),
         "speed_used_mps": speed, "pitch_used_deg": pitch, "max_depth_used_m": depth,
-        "current_correction": np.full(n, bool(correction)),
+        "current_correction": correction, "current_correction_source": correction_src,
+        "onboard_speed_mps": u_onboard,
         **_ukf_columns(r_o, b_o, depth, pitch, speed, params),
         "ocean_source": np.full(n, "" if ocean is None else str(getattr(ocean, "name", type(ocean).__name__)),
                                 dtype=object),
         "ocean_synthetic": np.full(n, bool(getattr(ocean, "synthetic", False))),
         "flags": _flags({
-            "no_waypoint": ~have_w, "no_start_fix": ~have_l, "no_end_fix": ~have_f,
+            "not_a_dive": ~seg["is_dive"].to_numpy(bool), "no_waypoint": ~have_w, "no_start_fix": ~have_l, "no_end_fix": ~have_f,
             "wpt_out_of_reach": have_l & have_w & ~reach,
             "no_current_estimate": correction & ~(np.isfinite(vx) & np.isfinite(vy)),
             "no_onboard_solution": use & ~np.isfinite(gl_lat),
@@ -277,7 +304,7 @@ def replay(deployment_dir: Path, params: ReplayParams = ReplayParams(), missions
     if unknown:
         raise ReplayError(f"{deployment_dir / 'missions'}: no segments.parquet for mission(s) {', '.join(unknown)} "
                           f"(available: {', '.join(available) or 'none'}); run the ingest stage first")
-    correction = current_correction(deployment_dir, params)
+    mission_files = mission_file_correction(deployment_dir)
     written: list[Path] = []
     for mission in wanted:
         seg = read_table(deployment_dir / "missions" / mission / SEGMENTS.path)
@@ -288,11 +315,11 @@ def replay(deployment_dir: Path, params: ReplayParams = ReplayParams(), missions
         seg = seg.sort_values("segment_id")
         have_l, have_w, reach = _aimable(seg, _flight_settings(seg, params)[0])
         if not (have_l & have_w & reach).any():  # nothing to aim at: rows (all flagged), no ocean needed
-            rows, tracks = replay_segments(seg, None, params, correction)
+            rows, tracks = replay_segments(seg, None, params, mission_files)
         else:
             reader = _ocean_for(deployment_dir, mission, ocean)
             try:
-                rows, tracks = replay_segments(seg, reader, params, correction)
+                rows, tracks = replay_segments(seg, reader, params, mission_files)
             finally:
                 if ocean is None and hasattr(reader, "close"):
                     reader.close()

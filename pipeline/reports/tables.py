@@ -28,15 +28,20 @@ STATISTICS = ("median", "min", "max", "mean", "std")
 
 #: flags that exclude a row from a comparison involving each quantity, in reporting order
 _EXCLUDE: dict[str, tuple[str, ...]] = {
-    "wpt": ("no_start_fix", "no_waypoint", "wpt_out_of_reach"),
-    "glider": ("no_start_fix", "no_waypoint", "wpt_out_of_reach", "no_current_estimate", "no_onboard_solution"),
-    "ocean": ("no_start_fix", "no_waypoint", "wpt_out_of_reach", "outside_ocean", "not_converged"),
-    SURFACING: ("no_waypoint", "no_end_fix", "wpt_out_of_reach"),
-    HEADING: ("no_start_fix", "no_waypoint", "wpt_out_of_reach", "no_current_estimate", "no_onboard_solution"),
+    "wpt": ("not_a_dive", "no_start_fix", "no_waypoint", "wpt_out_of_reach"),
+    "glider": ("not_a_dive", "no_start_fix", "no_waypoint", "wpt_out_of_reach", "no_current_estimate",
+               "no_onboard_solution"),
+    "ocean": ("not_a_dive", "no_start_fix", "no_waypoint", "wpt_out_of_reach", "outside_ocean", "not_converged"),
+    SURFACING: ("not_a_dive", "no_waypoint", "no_end_fix", "wpt_out_of_reach"),
+    HEADING: ("not_a_dive", "no_start_fix", "no_waypoint", "wpt_out_of_reach", "no_current_estimate",
+              "no_onboard_solution"),
 }
 #: a row left out for several reasons counts under the first of them in this order
-_PRIORITY = ("no_start_fix", "no_waypoint", "no_end_fix", "wpt_out_of_reach", "outside_ocean", "not_converged",
-             "no_current_estimate", "no_onboard_solution")
+_PRIORITY = ("not_a_dive", "no_start_fix", "no_waypoint", "no_end_fix", "wpt_out_of_reach", "outside_ocean",
+             "not_converged", "no_current_estimate", "no_onboard_solution")
+#: the surfacing error |fix - W| measures navigation only where the glider surfaced because it
+#: arrived; the others (timer, yo count, ...) get their own rows: surfacing_error_<reason>
+ARRIVAL = "waypoint"
 COLUMNS = REPORT_TABLES.names
 
 
@@ -55,6 +60,13 @@ def exclusions(replay_df: pd.DataFrame, quantities: tuple[str, ...]) -> pd.Serie
     order = [f for f in _PRIORITY if any(f in _EXCLUDE[q] for q in quantities)]
     reason = flags.map(lambda fs: next((f for f in order if f in fs), ""))
     return reason.astype(object)
+
+
+def surface_reasons(replay_df: pd.DataFrame) -> np.ndarray:
+    """Why the glider surfaced at the end of each segment (``unknown`` where not known)."""
+    if "surface_reason" not in replay_df:
+        return np.full(len(replay_df), "unknown", dtype=object)
+    return replay_df["surface_reason"].fillna("unknown").replace("", "unknown").to_numpy(object)
 
 
 def _stats(values: np.ndarray) -> dict[str, float]:
@@ -84,18 +96,24 @@ def _scope_rows(scope: str, df: pd.DataFrame) -> list[dict]:
             add(table, f"excluded_{why}", float(count), float(count))
     err = df["actual_error_m"].to_numpy(float)
     length_km = df["range_wpt_m"].to_numpy(float) / 1000.0
-    reason = exclusions(df, (SURFACING,)).to_numpy(object)
-    reason = np.where((reason == "") & ~np.isfinite(err), "not_finite", reason)
-    keep = reason == ""
+    flagged = exclusions(df, (SURFACING,)).to_numpy(object)
+    flagged = np.where((flagged == "") & ~np.isfinite(err), "not_finite", flagged)
     per_km = np.where(length_km > 0, err / np.where(length_km > 0, length_km, 1.0), np.nan)
-    se, sk = _stats(err[keep]), _stats(per_km[keep])
-    for s in STATISTICS:
-        add(SURFACING, s, se[s], np.nan)
-        add(SURFACING, f"{s}_per_km", sk[s], np.nan)
-    add(SURFACING, "n", float(keep.sum()), np.nan)
-    for why, count in pd.Series(reason[~keep]).value_counts().sort_index().items():
-        add(SURFACING, f"excluded_{why}", float(count), np.nan)
-    add(SURFACING, "n_segments", float(len(df)), np.nan)
+    why = surface_reasons(df)
+    other = np.array([f"surfaced_{w}" for w in why], dtype=object)  # e.g. excluded_surfaced_timer
+    for surfaced in [ARRIVAL] + sorted(set(why[why != ARRIVAL])):
+        table = SURFACING if surfaced == ARRIVAL else f"{SURFACING}_{surfaced}"
+        reason = np.where(flagged != "", flagged, np.where(why == surfaced, "", other))
+        keep = reason == ""
+        se, sk = _stats(err[keep]), _stats(per_km[keep])
+        for s in STATISTICS:
+            add(table, s, se[s], np.nan)
+            add(table, f"{s}_per_km", sk[s], np.nan)
+        add(table, "n", float(keep.sum()), np.nan)
+        if surfaced == ARRIVAL:
+            for name, count in pd.Series(reason[~keep]).value_counts().sort_index().items():
+                add(table, f"excluded_{name}", float(count), np.nan)
+        add(table, "n_segments", float(len(df)), np.nan)
     offset = df["heading_offset_deg"].to_numpy(float)
     reason = exclusions(df, (HEADING,)).to_numpy(object)
     reason = np.where((reason == "") & ~np.isfinite(offset), "no_heading", reason)
@@ -177,14 +195,29 @@ def to_markdown(stats: pd.DataFrame, sources: str) -> str:
     out = ["# Aiming replay: Tables 1-3", "",
            "Range difference = range(L, X) - range(L, Y) (m); bearing difference wrapped to [-180, 180) deg.",
            "; ".join(f"{k}: {v[2].split(': ')[1]}" for k, v in TABLES.items()) + ".",
-           f"Surfacing error = |first fix after surfacing - W|. Ocean source: {sources}.", ""]
+           "Surfacing error = |first fix after surfacing - W|, over the dives that surfaced because they "
+           "arrived (surface_reason = waypoint); the dives that surfaced for another reason (timer, yo count, ...) "
+           f"are summarised apart: their error says nothing about navigation. Ocean source: {sources}.", ""]
     for scope in _scopes(stats):
         header, body = _grid(stats, scope)
         out += [f"## {scope} ({_n_segments(stats, scope)} segments)", "",
                 "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
         out += ["| " + " | ".join(r) + " |" for r in body]
-        out.append("")
+        out += [""] + _by_reason(stats, scope)
     return "\n".join(out)
+
+
+def _by_reason(stats: pd.DataFrame, scope: str) -> list[str]:
+    """Markdown rows of the surfacing error per reason the glider surfaced (arrivals first)."""
+    s = stats[(stats["scope"] == scope) & stats["table"].str.startswith(SURFACING)]
+    tables = [SURFACING] + sorted(set(s["table"]) - {SURFACING})
+    out = ["| surfaced because | n | median (m) | median per km (m/km) |", "|---|---|---|---|"]
+    for t in tables:
+        get = s[s["table"] == t].set_index("statistic")["range_m"]
+        why = ARRIVAL if t == SURFACING else t[len(SURFACING) + 1:]
+        out.append(f"| {why} | {_fmt(get.get('n', np.nan), 0)} | {_fmt(get.get('median', np.nan), 1)} | "
+                   f"{_fmt(get.get('median_per_km', np.nan), 1)} |")
+    return out + [""]
 
 
 def _tex_escape(s: str) -> str:

@@ -168,7 +168,7 @@ class _DeploymentRun:
     def missions(self) -> list[str]:
         """Mission ids of the archive (``group_by_mission``), narrowed by gliders and ``only``."""
         from pipeline.ingest import group_by_mission
-        from pipeline.ingest.files import glider_of
+        from pipeline.ingest.files import glider_of, previous_missions
 
         t0 = time.perf_counter()
         groups = group_by_mission(list(self.dep.archive), cache_dirs=list(self.dep.cache_dirs))
@@ -182,7 +182,9 @@ class _DeploymentRun:
         if unknown and self.strict:
             raise PipelineError(f"{self.dep.descriptor}: --missions {', '.join(unknown)} not in the archive "
                                 f"(missions: {', '.join(sorted(groups)) or 'none'})")
-        self.sources = {m: tuple(sorted(groups[m])) for m in ids}
+        # a mission's ingest also reads its glider's previous mission: the current held at its start
+        before = previous_missions(groups)
+        self.sources = {m: tuple(sorted(set(groups[m]) | set(groups.get(before.get(m, ""), ())))) for m in ids}
         self._timed("discover", t0)
         return ids
 

@@ -77,6 +77,7 @@ def _dialog(row: pd.Series, run: Run, mission_counter: int, label: str, mission_
         f"   sensor:m_vacuum(inHg)=7.95 {age - 6.0:13.3f} secs ago",
         f"   sensor:m_water_vx(m/s)={row.water_vx_mps!r} {age - 1.0:13.3f} secs ago",
         f"   sensor:m_water_vy(m/s)={row.water_vy_mps!r} {age - 1.0:13.3f} secs ago",
+        f"   sensor:m_avg_speed(m/s)={run.settings.speed_mps!r} {age - 1.0:13.3f} secs ago",
         "devices:(t/m/s) errs:   0/   0/   0 warn:   0/   0/   0 odd:   0/   0/   0",
         "",
         "   Hit Control-R to RESUME the mission, i.e. dive!",

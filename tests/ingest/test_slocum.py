@@ -107,13 +107,17 @@ def test_modena_segments_follow_surfacings(modena):
     assert len(parts) == len(seg)
 
 
-def test_ramses_current_matches_ioos_dac(tmp_path):
+def test_ramses_current_in_force_matches_ioos_dac(tmp_path):
+    """The IOOS Glider DAC u/v of each profile is the m_water_vx/vy update GUTILS found at
+    time_uv. Each must be in surfacings.parquet at the surfacing whose stay set it (the last one
+    whose stay window, 120 s before its first fix on, holds time_uv): logged at that first fix,
+    it is the 2 -> 3 estimate (first_fix_water_v*); logged later (after the post-fix update,
+    often only under water in these decimated sbd files) it is the current in force (water_v*)."""
     import netCDF4
 
     ingest([RAMSES], "ramses", tmp_path)
-    sens = pd.read_parquet(tmp_path / "ramses" / "sensors.parquet")
     surf = pd.read_parquet(tmp_path / "ramses" / "surfacings.parquet")
-    t_s = sens["time_utc"].astype("int64").to_numpy() / 1e9
+    t_first = surf["time_utc"].astype("int64").to_numpy() / 1e9
     n = 0
     for f in sorted(DAC.glob("*.nc")):
         with netCDF4.Dataset(f) as ds:
@@ -124,17 +128,15 @@ def test_ramses_current_matches_ioos_dac(tmp_path):
         if not np.isfinite(t_uv):
             continue
         t = t_uv + pd.Timestamp("1990-01-01", tz="UTC").timestamp()
-        for name, ref in (("m_water_vx", u), ("m_water_vy", v)):
-            hit = sens[(sens["sensor"] == name) & (np.abs(t_s - t) < 1.0)]
-            assert len(hit) >= 1, (f.name, name)
-            assert np.abs(hit["value"].to_numpy() - ref).max() < 1e-4
-            sid = hit["surfacing_id"].iloc[0]
-            if sid >= 0:
-                row = surf[(surf["mission"] == hit["mission"].iloc[0]) & (surf["surfacing_id"] == sid)].iloc[0]
-                col = "water_vx_mps" if name == "m_water_vx" else "water_vy_mps"
-                assert abs(row[col] - ref) < 1e-4
+        k = int(np.flatnonzero(t_first - 120.0 <= t)[-1])
+        row = surf.iloc[k]
+        at_first_fix = abs(t - t_first[k]) < 1.0
+        prefix = "first_fix_" if at_first_fix else ""
+        assert abs(row[f"{prefix}water_vx_mps"] - u) < 1e-4 and abs(row[f"{prefix}water_vy_mps"] - v) < 1e-4, f.name
+        if not at_first_fix:
+            assert row["water_v_source"] in ("postfix", "logged_in_dive")
         n += 1
-    assert n >= 5
+    assert n == 5  # the 5 DAC profiles that carry a depth-averaged current
 
 
 def _link(src: Path, dst: Path, name: str | None = None) -> Path:

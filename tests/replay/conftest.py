@@ -29,7 +29,10 @@ def make_segments(n: int = 6, lat: float = 34.0, lon: float = -120.0, seed: int 
         wpt_lat_deg=wa, wpt_lon_deg=wo, end_lat_deg=fa, end_lon_deg=fo,
         water_vx_mps=rng.normal(0, 0.05, n), water_vy_mps=rng.normal(0, 0.05, n), max_depth_m=np.full(n, 50.0),
         heading_deg=rng.uniform(0, 360, n), duration_s=np.full(n, 10800.0),
-        range_wpt_m=geo.inverse(la, lo, wa, wo)[0])
+        range_wpt_m=geo.inverse(la, lo, wa, wo)[0],
+        water_v_source=["postfix"] * n, current_correction=[None] * n, current_correction_source=["none"] * n,
+        avg_speed_source=["none"] * n, is_dive=np.ones(n, bool), dive_source=["depth"] * n,
+        underwater_s=np.full(n, 10500.0), surface_reason=["waypoint"] * n)
     return pd.DataFrame(d)
 
 

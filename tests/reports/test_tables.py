@@ -25,7 +25,8 @@ def _rows(n: int, mission: str, seed: int) -> pd.DataFrame:
              range_wpt_m=rng.uniform(500, 4000, n), bearing_wpt_deg=rng.uniform(0, 360, n),
              actual_error_m=rng.uniform(10, 800, n), ocean_iterations=np.ones(n, np.int32),
              current_correction=np.ones(n, bool), ocean_source=["x"] * n, ocean_synthetic=np.ones(n, bool),
-             flags=[""] * n)
+             flags=[""] * n, is_dive=np.ones(n, bool),
+             surface_reason=np.where(np.arange(n) % 7 == 6, "timer", "waypoint"))
     d["heading_offset_deg"] = np.where(np.arange(n) % 4 == 0, np.nan, rng.normal(0, 10, n))
     for k in ("glider", "ocean"):
         d[f"range_{k}_m"] = d["range_wpt_m"] + rng.normal(0, 300, n)
@@ -88,12 +89,19 @@ def test_exclusions_and_headline():
     assert t1["excluded_not_converged"] == 1 and t1["excluded_outside_ocean"] == 1
     assert t1["excluded_no_current_estimate"] == 1 and t1["excluded_no_waypoint"] == 1
     se = stats[(stats["scope"] == "deployment") & (stats["table"] == "surfacing_error")].set_index("statistic")
-    keep = ~df["flags"].isin(["no_waypoint", "no_end_fix"])
+    flagged = df["flags"].isin(["no_waypoint", "no_end_fix"])
+    keep = ~flagged & (df["surface_reason"] == "waypoint")  # arrivals only
     err, km = df.loc[keep, "actual_error_m"], df.loc[keep, "range_wpt_m"] / 1000.0
     assert se.loc["median", "range_m"] == pytest.approx(statistics.median(err))
     assert se.loc["median_per_km", "range_m"] == pytest.approx(statistics.median(err / km))
     assert se.loc["n", "range_m"] == keep.sum() and se.loc["n_segments", "range_m"] == len(df)
+    assert se.loc["excluded_surfaced_timer", "range_m"] == (~flagged & (df["surface_reason"] == "timer")).sum()
     assert np.isnan(se["bearing_deg"]).all()
+    # the timer surfacings have their own rows
+    timer = stats[(stats["scope"] == "deployment") & (stats["table"] == "surfacing_error_timer")].set_index("statistic")
+    on_timer = ~flagged & (df["surface_reason"] == "timer")
+    assert timer.loc["median", "range_m"] == pytest.approx(statistics.median(df.loc[on_timer, "actual_error_m"]))
+    assert timer.loc["n", "range_m"] == on_timer.sum()
     # the wrapped bearing difference of row 8 is +1 deg, not -359
     t2 = stats[(stats["scope"] == "g-2016-253-0") & (stats["table"] == "table2")].set_index("statistic")
     assert t2.loc["min", "bearing_deg"] >= -180.0 and t2.loc["max", "bearing_deg"] < 180.0
