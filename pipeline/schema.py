@@ -171,6 +171,26 @@ SETTINGS = Table(
     ),
 )
 
+NAVIGATION = Table(
+    "navigation",
+    "navigation.parquet",
+    "The glider's navigation records of the Slocum flight binaries (one row per record with any of "
+    "m_lat, m_lon, m_depth, m_heading, m_pitch, m_roll), converted; empty for Dockserver-only missions.",
+    _ID
+    + (
+        Col("time_utc", UTC, "UTC", "record time (m_present_time)"),
+        Col("lat_deg", F64, "deg", "dead-reckoned / fixed position the glider held, latitude (m_lat; NaN when not updated)"),
+        Col("lon_deg", F64, "deg", "longitude (m_lon; NaN when not updated)"),
+        Col("depth_m", F64, "m", "depth (m_depth, positive down; NaN when not updated)"),
+        Col("heading_deg", F64, "deg", "heading clockwise from true north, [0, 360) (m_heading; NaN when not updated)"),
+        Col("pitch_deg", F64, "deg", "pitch, positive nose up (m_pitch; NaN when not updated)"),
+        Col("roll_deg", F64, "deg", "roll, positive starboard down (m_roll; NaN when not updated)"),
+        Col("wpt_lat_deg", F64, "deg", "goal waypoint in force, latitude (c_wpt_lat held since its last update; NaN before)"),
+        Col("wpt_lon_deg", F64, "deg", "goal waypoint in force, longitude (c_wpt_lon held)"),
+        Col("source_file", STR, "", "binary the record was read from"),
+    ),
+)
+
 _REPLAY_EXTRA = (
     Col("aim_glider_lat_deg", F64, "deg", "A_glider: the on-board aiming point, latitude"),
     Col("aim_glider_lon_deg", F64, "deg", "A_glider: the on-board aiming point, longitude"),
@@ -309,7 +329,51 @@ TWIN = Table(
     ),
 )
 
-TABLES: tuple[Table, ...] = (SURFACINGS, SEGMENTS, REJECTS, SENSORS, WAYPOINTS, SETTINGS, REPLAY, TRACKS, REPORT_TABLES, TRUTH, TWIN)
+TABLES: tuple[Table, ...] = (SURFACINGS, SEGMENTS, REJECTS, SENSORS, NAVIGATION, WAYPOINTS, SETTINGS, REPLAY, TRACKS, REPORT_TABLES, TRUTH, TWIN)
+
+
+@dataclass(frozen=True)
+class Vocab:
+    """The community name of a column: OG1 1.0 variable (OceanGliders), IOOS Glider DAC 3.0
+    variable, CF units and CF standard name ('' when that convention has none)."""
+
+    og1: str
+    ioos: str
+    units: str
+    standard_name: str = ""
+
+
+#: "table.column" -> its OG1 / IOOS DAC equivalents (docs/schema.md, pipeline.export.og1)
+VOCABULARY: dict[str, Vocab] = {
+    "navigation.time_utc": Vocab("TIME", "time", "seconds since 1970-01-01T00:00:00Z", "time"),
+    "navigation.lat_deg": Vocab("LATITUDE", "lat", "degrees_north", "latitude"),
+    "navigation.lon_deg": Vocab("LONGITUDE", "lon", "degrees_east", "longitude"),
+    "navigation.depth_m": Vocab("DEPTH", "depth", "m", "depth"),
+    "navigation.heading_deg": Vocab("HEADING", "", "degrees", "platform_orientation"),
+    "navigation.pitch_deg": Vocab("PITCH", "", "degrees", "platform_pitch"),
+    "navigation.roll_deg": Vocab("ROLL", "", "degrees", "platform_roll"),
+    "navigation.wpt_lat_deg": Vocab("WAYPOINT_LATITUDE", "", "degrees_north"),
+    "navigation.wpt_lon_deg": Vocab("WAYPOINT_LONGITUDE", "", "degrees_east"),
+    "surfacings.time_utc": Vocab("TIME_GPS", "", "seconds since 1970-01-01T00:00:00Z"),
+    "surfacings.gps_lat_deg": Vocab("LATITUDE_GPS", "", "degrees_north", "latitude"),
+    "surfacings.gps_lon_deg": Vocab("LONGITUDE_GPS", "", "degrees_east", "longitude"),
+    "surfacings.last_fix_time_utc": Vocab("TIME_GPS", "", "seconds since 1970-01-01T00:00:00Z"),
+    "surfacings.last_fix_lat_deg": Vocab("LATITUDE_GPS", "", "degrees_north", "latitude"),
+    "surfacings.last_fix_lon_deg": Vocab("LONGITUDE_GPS", "", "degrees_east", "longitude"),
+    "surfacings.wpt_lat_deg": Vocab("WAYPOINT_LATITUDE", "", "degrees_north"),
+    "surfacings.wpt_lon_deg": Vocab("WAYPOINT_LONGITUDE", "", "degrees_east"),
+    "surfacings.water_vx_mps": Vocab("WATERCURRENTS_U", "u", "m s-1", "eastward_sea_water_velocity"),
+    "surfacings.water_vy_mps": Vocab("WATERCURRENTS_V", "v", "m s-1", "northward_sea_water_velocity"),
+    "segments.heading_deg": Vocab("HEADING", "", "degrees", "platform_orientation"),
+    "segments.max_depth_m": Vocab("", "", "m", "depth"),
+    "segments.speed_mps": Vocab("", "", "m s-1", "platform_speed_wrt_sea_water"),
+    "tracks.time_utc": Vocab("TIME", "time", "seconds since 1970-01-01T00:00:00Z", "time"),
+    "tracks.lat_deg": Vocab("LATITUDE", "lat", "degrees_north", "latitude"),
+    "tracks.lon_deg": Vocab("LONGITUDE", "lon", "degrees_east", "longitude"),
+    "tracks.depth_m": Vocab("DEPTH", "depth", "m", "depth"),
+    "tracks.u_east_mps": Vocab("", "", "m s-1", "eastward_sea_water_velocity"),
+    "tracks.v_north_mps": Vocab("", "", "m s-1", "northward_sea_water_velocity"),
+}
 
 
 def empty_frame(table: Table):
@@ -331,6 +395,13 @@ def render_markdown() -> str:
         out += [f"## {t.name} (`{t.path}`)", "", t.doc, "", "| column | type | unit | meaning |", "|---|---|---|---|"]
         out += [f"| `{c.name}` | {c.type} | {c.unit} | {c.doc} |" for c in t.cols]
         out.append("")
+    out += ["## Community names (`VOCABULARY`)", "",
+            "OG1 1.0 (OceanGliders, `pipeline.export.og1`) and IOOS Glider DAC 3.0 names of the columns that",
+            "have one, with the CF units and standard name they are written with.", "",
+            "| column | OG1 | IOOS DAC | CF units | CF standard_name |", "|---|---|---|---|---|"]
+    out += [f"| `{k}` | {v.og1 and f'`{v.og1}`'} | {v.ioos and f'`{v.ioos}`'} | {v.units} | {v.standard_name} |"
+            for k, v in VOCABULARY.items()]
+    out.append("")
     return "\n".join(out)
 
 

@@ -23,6 +23,7 @@ ENG_SENSORS = (
     "m_gps_lat", "m_gps_lon", "m_gps_status", "m_gps_full_status",
     "c_wpt_lat", "c_wpt_lon", "m_water_vx", "m_water_vy",
     "m_lat", "m_lon", "m_depth", "m_pitch", "m_heading", "m_speed",
+    "m_roll",  # navigation table only (pipeline.ingest.navigation)
 )
 #: science sensors read from science files (.tbd .ebd .nbd and compressed)
 SCI_SENSORS = ("sci_water_pressure",)

@@ -16,15 +16,18 @@ from pipeline.ingest.build import SurfacingRules, binary_surfacings, order_surfa
 from pipeline.ingest.dockserver import SAME_FIX_S, parse_log
 from pipeline.ingest.files import UNASSIGNED, CacheDir, classify, discover, file_mission, find_cache_dirs
 from pipeline.ingest.missions import parse_mission_file
+from pipeline.ingest.navigation import navigation
 from pipeline.ingest.slocum import read_binaries
 from pipeline.io import read_table, write_table
-from pipeline.schema import REJECTS, SEGMENTS, SENSORS, SETTINGS, SURFACINGS, WAYPOINTS, Table, empty_frame
+from pipeline.schema import NAVIGATION, REJECTS, SEGMENTS, SENSORS, SETTINGS, SURFACINGS, WAYPOINTS, Table, empty_frame
 
 log = logging.getLogger(__name__)
 
 #: a dialog surfacing within this of a binary surfacing's fixes is the same surfacing
 MERGE_S = 600.0
 _PARTS = (SURFACINGS, SEGMENTS, REJECTS, SENSORS)
+#: partition tables with no deployment-level concatenation (large, read per mission)
+_PARTITION_ONLY = (NAVIGATION,)
 
 
 @dataclass
@@ -156,7 +159,8 @@ def _collect_logs(logs: list[Path], deployment: str, got: _Collected) -> None:
             got.add(mission, sens=se, src=i)
 
 
-def _mission_tables(mission: str, got: _Collected, series, deployment: str, rules: SurfacingRules) -> dict[str, pd.DataFrame]:
+def _mission_tables(mission: str, got: _Collected, series, deployment: str, rules: SurfacingRules,
+                    files: list[str] = ()) -> dict[str, pd.DataFrame]:
     """The four partition tables of one mission: binary and dialog surfacings merged, time-ordered
     and renumbered; sensors pointed at the renumbered surfacings; segments."""
     parts = got.surf.get(mission, [])
@@ -191,7 +195,8 @@ def _mission_tables(mission: str, got: _Collected, series, deployment: str, rule
     return {SURFACINGS.name: s,
             SEGMENTS.name: segments(s, series) if len(s) > 1 else empty_frame(SEGMENTS),
             REJECTS.name: _frame(REJECTS, got.rejects.get(mission, []), deployment=deployment),
-            SENSORS.name: _frame(SENSORS, sensors.astype({"surfacing_id": np.int32}))}
+            SENSORS.name: _frame(SENSORS, sensors.astype({"surfacing_id": np.int32})),
+            NAVIGATION.name: navigation(series, list(files), deployment, mission)}
 
 
 def ingest(sources: Sequence[Path | str], deployment: str, out_dir: Path, cache_dirs: Sequence[Path | str] = (),
@@ -243,7 +248,7 @@ def ingest(sources: Sequence[Path | str], deployment: str, out_dir: Path, cache_
         got.add(UNASSIGNED, rejects=rj)
     res.n_files = len(slocum) + len(logs) + len(mission_files)
     todo = sorted(set(got.surf) | set(got.rejects) | set(got.sens))
-    fresh = {m: _mission_tables(m, got, read.series.get(m), deployment, rules)
+    fresh = {m: _mission_tables(m, got, read.series.get(m), deployment, rules, read.files)
              for m in todo if missions is None or m in missions}
     for m, t in fresh.items():
         res.n_surfacings += len(t[SURFACINGS.name])
@@ -252,7 +257,7 @@ def ingest(sources: Sequence[Path | str], deployment: str, out_dir: Path, cache_
         res.n_rejected_files += int((t[REJECTS.name]["kind"] == "file").sum())
         if m != UNASSIGNED:
             res.missions.append(m)
-    jobs = [(t[tab.name], dep_dir / "missions" / m / tab.path, tab.schema) for m, t in fresh.items() for tab in _PARTS]
+    jobs = [(t[tab.name], dep_dir / "missions" / m / tab.path, tab.schema) for m, t in fresh.items() for tab in _PARTS + _PARTITION_ONLY]
     if mission_files or missions is None:  # a one-mission ingest without mission files keeps them
         jobs += [(_frame(WAYPOINTS, pd.concat(wpts, ignore_index=True) if wpts else []), dep_dir / WAYPOINTS.path,
                   WAYPOINTS.schema),

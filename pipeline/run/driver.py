@@ -2,7 +2,7 @@
 stale according to the manifest (:mod:`pipeline.run.manifest`).
 
 Order per deployment (under its lock): [simulate, when the descriptor generates its archive] ->
-ingest (per mission) -> aggregate -> fetch -> replay (per mission) -> report -> export -> verify
+ingest (per mission) -> aggregate -> fetch -> replay (per mission) -> report -> export -> verify -> og1
 (per mission). Mission stages go to the executor; each result is written to the manifest as it
 arrives, so an interrupted run keeps what finished. A mission that fails is reported with its
 reason and its later stages are skipped; the other missions and deployments go on.
@@ -202,6 +202,8 @@ class _DeploymentRun:
         if any((self.dep.deployment_dir / "replay").glob("*.parquet")):
             self.deployment_stage("report")
         self.mission_stage("verify", self.mission_stage("export", replayed))
+        if any((self.dep.deployment_dir / "replay").glob("*.parquet")):
+            self.deployment_stage("og1")
         for m in s.missions_skipped():
             log.info("%s %s: nothing to do", self.dep.name, m)
         d = self.dep.deployment_dir

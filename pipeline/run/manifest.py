@@ -37,6 +37,7 @@ STAGE_CODE: dict[str, tuple[str, ...]] = {
     "replay": ("replay", "ocean"),
     "report": ("reports", "replay"),
     "export": ("export",),
+    "og1": ("export",),
     "verify": ("export",),
 }
 #: distributions whose versions shape each stage's outputs
@@ -48,6 +49,7 @@ STAGE_TOOLS: dict[str, tuple[str, ...]] = {
     "replay": ("numpy", "scipy", "numba", "pyproj", "pandas", "pyarrow"),
     "report": ("pandas", "matplotlib"),
     "export": ("rerun-sdk", "foxglove-sdk", "mcap"),
+    "og1": ("netCDF4", "pandas"),
     "verify": ("rerun-sdk", "mcap"),
 }
 MANIFEST_VERSION = 1

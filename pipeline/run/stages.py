@@ -20,12 +20,12 @@ from pipeline.errors import PipelineError
 from pipeline.ingest.files import DEPLOYMENT_KEY, UNASSIGNED
 from pipeline.io import read_json
 from pipeline.run.catalog import Deployment
-from pipeline.schema import REJECTS, SEGMENTS, SENSORS, SETTINGS, SURFACINGS, WAYPOINTS
+from pipeline.schema import NAVIGATION, REJECTS, SEGMENTS, SENSORS, SETTINGS, SURFACINGS, WAYPOINTS
 
 #: Stages per mission: ingest, fetch, replay, export, verify. Deployment-level stages run in the
 #: driver: ``simulate`` first, ``ingest`` of the mission files (.ma/.mi -> waypoints, settings)
 #: and of the files of no mission (``UNASSIGNED``) after the missions' ingest, then
-#: ``aggregate``; ``report`` after replay.
+#: ``aggregate``; ``report`` after replay; ``og1`` (the OG1 / IOOS DAC NetCDF per glider) after export.
 DEPLOYMENT_TABLES = (SURFACINGS, SEGMENTS, REJECTS, SENSORS, WAYPOINTS, SETTINGS)
 
 
@@ -138,6 +138,8 @@ def inputs(stage: str, dep: Deployment, mission: str | None, sources: tuple[Path
         return [m / SEGMENTS.path, m / SURFACINGS.path, d / SETTINGS.path, d / "ocean" / f"{mission}.json"]
     if stage == "report":
         return _files(d / "replay", "*.parquet")
+    if stage == "og1":
+        return [d / SURFACINGS.path] + _files(d / "missions", NAVIGATION.path) + _files(d / "replay", "*.parquet")
     if stage == "export":  # it also reads the mission's rows of the deployment's surfacings table
         return outputs("replay", dep, mission) + [m / SURFACINGS.path]
     if stage == "verify":
@@ -182,6 +184,8 @@ def outputs(stage: str, dep: Deployment, mission: str | None) -> list[Path]:
                 if p.is_file()]
     if stage == "report":
         return _files(d / "reports")
+    if stage == "og1":
+        return _files(d / "netcdf", "*.nc")
     if stage == "export":
         return [p for p in (d / "replays" / f"{mission}.rrd", d / "replays" / f"{mission}.mcap") if p.is_file()]
     if stage == "verify":
@@ -212,5 +216,9 @@ def run_deployment_stage(stage: str, dep: Deployment, sources: tuple[Path, ...] 
         from pipeline.reports import report
 
         report(d, dep.replay.ukf)
+    elif stage == "og1":
+        from pipeline.export import export_og1
+
+        export_og1(d)
     else:
         raise ValueError(f"unknown deployment stage {stage!r}")

@@ -1,0 +1,56 @@
+"""The NAVIGATION table of one mission: the glider's own navigation records, converted.
+
+One row per record time holding any of :data:`NAV_SENSORS` (a time logged by two files, sbd and
+dbd of one segment, is one row: each column takes the first file's value that is not missing).
+Positions go from NMEA DDMM to decimal degrees, angles from radians to degrees; Slocum's
+69696969 marker becomes NaN. ``c_wpt_lat/lon`` are held from their last update (the goal in
+force; (0, 0), an unset goal, is NaN), the other sensors are NaN in records that did not update them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from pipeline.geo import nmea_to_decimal
+from pipeline.ingest.build import Sensors, _at, _last_at_or_before, _utc, _valid
+from pipeline.ingest.files import glider_of
+from pipeline.schema import NAVIGATION, empty_frame
+
+#: sensor -> (column, conversion of the raw value)
+NAV_SENSORS = {
+    "m_lat": ("lat_deg", nmea_to_decimal),
+    "m_lon": ("lon_deg", nmea_to_decimal),
+    "m_depth": ("depth_m", lambda v: v),
+    "m_heading": ("heading_deg", lambda v: np.mod(np.degrees(v), 360.0)),
+    "m_pitch": ("pitch_deg", np.degrees),
+    "m_roll": ("roll_deg", np.degrees),
+}
+
+
+def navigation(s: Sensors | None, files: list[str], deployment: str, mission: str) -> pd.DataFrame:
+    """The NAVIGATION rows of one mission from its binary series (empty frame when none)."""
+    if not s:
+        return empty_frame(NAVIGATION)
+    keys = [np.stack([_valid(s, name)[0], _valid(s, name)[2].astype(float)], axis=1) for name in NAV_SENSORS]
+    keys = [k for k in keys if len(k)]
+    if not keys:
+        return empty_frame(NAVIGATION)
+    rec = np.unique(np.concatenate(keys), axis=0)  # (time, file) sorted by time
+    t, f = rec[:, 0], rec[:, 1].astype(np.int32)
+    df = pd.DataFrame({"time_s": t, "file": f})
+    for name, (col, convert) in NAV_SENSORS.items():
+        tv, vv, fv = _valid(s, name)
+        raw = _at({name: (tv, vv, fv)}, name, t, f)
+        df[col] = np.asarray(convert(raw), dtype=float)
+    df = df.groupby("time_s", sort=True).first().reset_index()  # first non-missing value per column
+    for sensor, col in (("c_wpt_lat", "wpt_lat_deg"), ("c_wpt_lon", "wpt_lon_deg")):
+        tw, vw, _ = _valid(s, sensor)
+        df[col] = nmea_to_decimal(_last_at_or_before(tw, vw, df["time_s"].to_numpy()))
+    unset = (df["wpt_lat_deg"] == 0) & (df["wpt_lon_deg"] == 0)  # (0, 0): no waypoint set
+    df.loc[unset, ["wpt_lat_deg", "wpt_lon_deg"]] = np.nan
+    df["source_file"] = np.asarray(files, dtype=object)[df["file"].to_numpy()] if files else ""
+    df["time_utc"] = _utc(df["time_s"].to_numpy())
+    df["deployment"], df["mission"] = deployment, mission
+    df["glider"] = glider_of(mission)
+    return df[NAVIGATION.names]
