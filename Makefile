@@ -17,10 +17,10 @@ RUN_ARGS := $(if $(DEPLOYMENT),$(CATALOG)/$(DEPLOYMENT).toml,$(CATALOG)) --out $
 
 install: $(STAMP)
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml requirements.lock
 	$(PYTHON_SYS) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[test]'
+	$(PY) -m pip install --quiet -c requirements.lock -e '.[test]'
 	touch $(STAMP)
 
 ## all: run every stage on every deployment of the catalog (the synthetic demo on a fresh clone)
