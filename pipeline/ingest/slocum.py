@@ -25,6 +25,7 @@ ENG_SENSORS = (
     "m_lat", "m_lon", "m_depth", "m_pitch", "m_heading", "m_speed",
     # what the firmware did (pipeline.ingest.firmware): navigation state, switch, speed, arrivals
     "x_dr_state", "u_use_current_correction", "m_avg_speed", "x_hit_a_waypoint",
+    "m_roll",  # navigation table only (pipeline.ingest.navigation)
 )
 #: science sensors read from science files (.tbd .ebd .nbd and compressed)
 SCI_SENSORS = ("sci_water_pressure",)

@@ -18,15 +18,18 @@ from pipeline.ingest.files import (UNASSIGNED, CacheDir, classify, discover, fil
                                    previous_missions)
 from pipeline.ingest.firmware import carry_forward
 from pipeline.ingest.missions import parse_mission_file
+from pipeline.ingest.navigation import navigation
 from pipeline.ingest.slocum import read_binaries
 from pipeline.io import read_table, write_table
-from pipeline.schema import REJECTS, SEGMENTS, SENSORS, SETTINGS, SURFACINGS, WAYPOINTS, Table, empty_frame
+from pipeline.schema import NAVIGATION, REJECTS, SEGMENTS, SENSORS, SETTINGS, SURFACINGS, WAYPOINTS, Table, empty_frame
 
 log = logging.getLogger(__name__)
 
 #: a dialog surfacing within this of a binary surfacing's fixes is the same surfacing
 MERGE_S = 600.0
 _PARTS = (SURFACINGS, SEGMENTS, REJECTS, SENSORS)
+#: partition tables with no deployment-level concatenation (large, read per mission)
+_PARTITION_ONLY = (NAVIGATION,)
 
 
 @dataclass
@@ -185,7 +188,7 @@ def _collect_logs(logs: list[Path], deployment: str, got: _Collected) -> None:
 
 
 def _mission_tables(mission: str, got: _Collected, series, deployment: str, rules: SurfacingRules,
-                    start_current: tuple[float, float] | None = None) -> dict[str, pd.DataFrame]:
+                    start_current: tuple[float, float] | None = None, files: list[str] = ()) -> dict[str, pd.DataFrame]:
     """The four partition tables of one mission: binary and dialog surfacings merged, time-ordered
     and renumbered, surfacings without a current of their own given the latest earlier one
     (``start_current``: what the glider held at the end of its previous mission); sensors
@@ -227,7 +230,8 @@ def _mission_tables(mission: str, got: _Collected, series, deployment: str, rule
     return {SURFACINGS.name: s,
             SEGMENTS.name: segments(s, series, rules) if len(s) > 1 else empty_frame(SEGMENTS),
             REJECTS.name: _frame(REJECTS, got.rejects.get(mission, []), deployment=deployment),
-            SENSORS.name: _frame(SENSORS, sensors.astype({"surfacing_id": np.int32}))}
+            SENSORS.name: _frame(SENSORS, sensors.astype({"surfacing_id": np.int32})),
+            NAVIGATION.name: navigation(series, list(files), deployment, mission)}
 
 
 def ingest(sources: Sequence[Path | str], deployment: str, out_dir: Path, cache_dirs: Sequence[Path | str] = (),
@@ -290,7 +294,7 @@ def ingest(sources: Sequence[Path | str], deployment: str, out_dir: Path, cache_
     for m in todo:  # in mission order: each mission starts with what the previous one ended with
         before = built.get(previous.get(m, ""), {}).get(SURFACINGS.name)
         start = tuple(before[["water_vx_mps", "water_vy_mps"]].iloc[-1]) if before is not None and len(before) else None
-        built[m] = _mission_tables(m, got, read.series.get(m), deployment, rules, start)
+        built[m] = _mission_tables(m, got, read.series.get(m), deployment, rules, start, read.files)
     fresh = {m: t for m, t in built.items() if missions is None or m in missions}
     for m, t in fresh.items():
         res.n_surfacings += len(t[SURFACINGS.name])
@@ -299,7 +303,7 @@ def ingest(sources: Sequence[Path | str], deployment: str, out_dir: Path, cache_
         res.n_rejected_files += int((t[REJECTS.name]["kind"] == "file").sum())
         if m != UNASSIGNED:
             res.missions.append(m)
-    jobs = [(t[tab.name], dep_dir / "missions" / m / tab.path, tab.schema) for m, t in fresh.items() for tab in _PARTS]
+    jobs = [(t[tab.name], dep_dir / "missions" / m / tab.path, tab.schema) for m, t in fresh.items() for tab in _PARTS + _PARTITION_ONLY]
     if mission_files or missions is None:  # a one-mission ingest without mission files keeps them
         jobs += [(_frame(WAYPOINTS, pd.concat(wpts, ignore_index=True) if wpts else []), dep_dir / WAYPOINTS.path,
                   WAYPOINTS.schema),
