@@ -223,6 +223,32 @@ NAVIGATION = Table(
     ),
 )
 
+STEERING = Table(
+    "steering",
+    "steering.parquet",
+    "What the heading controller saw at every underwater c_heading record of the Slocum flight binaries "
+    "(x_dr_state = 1), each input held from its last update: the commanded heading and what the firmware "
+    "computes it from. Empty where c_heading is not logged (most sbd files).",
+    _ID
+    + (
+        Col("segment_id", I32, "", "segment the record lies in (between its L and its end fix)"),
+        Col("time_utc", UTC, "UTC", "record time"),
+        Col("c_heading_deg", F64, "deg", "heading the controller commanded, clockwise from north (c_heading)"),
+        Col("x_lmc_m", F64, "m", "dead-reckoned position in local mission coordinates, east (m_x_lmc; NaN when not logged)"),
+        Col("y_lmc_m", F64, "m", "dead-reckoned position in LMC, north (m_y_lmc)"),
+        Col("wpt_x_lmc_m", F64, "m", "goal waypoint in LMC, east (c_wpt_x_lmc)"),
+        Col("wpt_y_lmc_m", F64, "m", "goal waypoint in LMC, north (c_wpt_y_lmc)"),
+        Col("lat_deg", F64, "deg", "dead-reckoned position, latitude (m_lat)"),
+        Col("lon_deg", F64, "deg", "dead-reckoned position, longitude (m_lon)"),
+        Col("wpt_lat_deg", F64, "deg", "goal waypoint, latitude (c_wpt_lat)"),
+        Col("wpt_lon_deg", F64, "deg", "goal waypoint, longitude (c_wpt_lon)"),
+        Col("water_vx_mps", F64, "m/s", "current estimate in force, east (m_water_vx)"),
+        Col("water_vy_mps", F64, "m/s", "current estimate in force, north (m_water_vy)"),
+        Col("avg_speed_mps", F64, "m/s", "the firmware's average speed (m_avg_speed)"),
+        Col("current_correction", BOOL, "", "u_use_current_correction (null when not logged)"),
+    ),
+)
+
 _REPLAY_EXTRA = (
     Col("aim_glider_lat_deg", F64, "deg", "A_glider: the on-board aiming point, latitude"),
     Col("aim_glider_lon_deg", F64, "deg", "A_glider: the on-board aiming point, longitude"),
@@ -242,7 +268,12 @@ _REPLAY_EXTRA = (
     Col("ocean_iterations", I32, "", "fixed-point iterations used for A_ocean"),
     Col("flight_time_ocean_s", F64, "s", "T(A_ocean) = |A_ocean - L| / U"),
     Col("actual_error_m", F64, "m", "actual surfacing error |end fix - W|"),
-    Col("heading_offset_deg", F64, "deg", "bearing_glider_deg - measured heading_deg, wrapped to [-180, 180) (NaN when no heading)"),
+    Col("heading_offset_deg", F64, "deg", "bearing_glider_deg (the paper-form aim from L) - the c_heading the glider commanded at "
+                                          "its first underwater record, wrapped to [-180, 180) (NaN where c_heading is not logged)"),
+    Col("heading_residual_rms_deg", F64, "deg", "RMS over the dive's underwater records of c_heading - the replayed heading "
+                                                "controller (pipeline.glider.steering), wrapped (NaN: c_heading not logged)"),
+    Col("heading_residual_max_deg", F64, "deg", "largest |c_heading - controller| over the dive's underwater records"),
+    Col("heading_residual_n", I32, "", "underwater c_heading records compared"),
     Col("speed_used_mps", F64, "m/s", "horizontal through-water speed U of the ocean-model aim and the flights"),
     Col("pitch_used_deg", F64, "deg", "dive/climb pitch magnitude used by the replay"),
     Col("max_depth_used_m", F64, "m", "yo depth used by the replay"),
@@ -253,6 +284,15 @@ _REPLAY_EXTRA = (
     Col("ukf_orientation_deg", F64, "deg", "UKF ellipse major-axis direction, clockwise from true north, [0, 180)"),
     Col("ukf_area_m2", F64, "m^2", "UKF 3-sigma ellipse area (pi a b)"),
     Col("ukf_vertical_m", F64, "m", "UKF 3-sigma vertical position uncertainty at the surfacing"),
+    Col("ukf_bearing_error_deg", F64, "deg", "atan(ukf_semi_major_m / range_ocean_m): the worst bearing error seen from L "
+                                             "(the paper's 16.7 deg = atan(600 / 2000))"),
+    Col("dr_ukf_semi_major_m", F64, "m", "UKF 3-sigma ellipse of the dive as flown (through-water length onboard_speed_mps x "
+                                         "underwater_s along L -> DR position), semi-major axis, centred on the DR position"),
+    Col("dr_ukf_semi_minor_m", F64, "m", "that ellipse's semi-minor axis"),
+    Col("dr_ukf_orientation_deg", F64, "deg", "that ellipse's major-axis direction, clockwise from true north, [0, 180)"),
+    Col("dr_error_mahalanobis", F64, "", "Mahalanobis distance of the end fix from the DR position in that ellipse's covariance "
+                                         "(3 = on the 3-sigma ellipse; NaN when no DR position or not a dive)"),
+    Col("dr_error_in_3sigma", BOOL, "", "dr_error_mahalanobis <= 3 (null when NaN)"),
     Col("ocean_source", STR, "", "name of the ocean source the aiming used"),
     Col("ocean_synthetic", BOOL, "", "true when the ocean source is the project's synthetic generator"),
     Col("flags", STR, "", "';'-separated flags: not_converged, outside_ocean, no_current_estimate, no_waypoint ... (empty = clean)"),
@@ -289,7 +329,10 @@ REPORT_TABLES = Table(
     "(docs/statistics.md).",
     (
         Col("scope", STR, "", "mission id, or 'deployment'"),
-        Col("table", STR, "", "table1 | table2 | table3 | surfacing_error | heading_offset"),
+        Col("table", STR, "", "table1 | table2 | table3 | surfacing_error (arrivals) | surfacing_error_<reason> | "
+                              "heading_offset | firmware (heading controller vs c_heading; values in bearing_deg) | "
+                              "dr_error (DR error vs the UKF; values in range_m: m, a ratio or a fraction as the "
+                              "statistic names)"),
         Col("statistic", STR, "", "median | min | max | mean | std | n | excluded_<reason>; surfacing_error "
                                   "also <stat>_per_km and n_segments"),
         Col("range_m", F64, "m", "statistic of the signed range difference, or of the surfacing error (m; m/km "
@@ -362,7 +405,7 @@ TWIN = Table(
     ),
 )
 
-TABLES: tuple[Table, ...] = (SURFACINGS, SEGMENTS, REJECTS, SENSORS, NAVIGATION, WAYPOINTS, SETTINGS, REPLAY, TRACKS, REPORT_TABLES, TRUTH, TWIN)
+TABLES: tuple[Table, ...] = (SURFACINGS, SEGMENTS, REJECTS, SENSORS, NAVIGATION, STEERING, WAYPOINTS, SETTINGS, REPLAY, TRACKS, REPORT_TABLES, TRUTH, TWIN)
 
 
 @dataclass(frozen=True)

@@ -47,3 +47,8 @@ DiveSource = Literal["x_dr_state", "depth", "unknown"]
 #: Which speed the on-board aim (A_glider) divides by: the glider's own (``firmware``: the
 #: segment's ``avg_speed_mps``, else ``speed_mps``) or the paper's constant ``speed_mps``.
 OnboardSpeed = Literal["firmware", "constant"]
+
+#: The frame the heading controller is replayed in: the firmware's local mission coordinates
+#: (``lmc``: m_x_lmc / c_wpt_x_lmc, falling back to geodesic where they are not logged) or plain
+#: geodesic bearings from the DR position (``geodesic``; off by the LMC's grid rotation).
+SteeringFrame = Literal["lmc", "geodesic"]

@@ -26,6 +26,8 @@ ENG_SENSORS = (
     # what the firmware did (pipeline.ingest.firmware): navigation state, switch, speed, arrivals
     "x_dr_state", "u_use_current_correction", "m_avg_speed", "x_hit_a_waypoint",
     "m_roll",  # navigation table only (pipeline.ingest.navigation)
+    # the heading controller's command and frame (pipeline.ingest.steering)
+    "c_heading", "m_x_lmc", "m_y_lmc", "c_wpt_x_lmc", "c_wpt_y_lmc",
 )
 #: science sensors read from science files (.tbd .ebd .nbd and compressed)
 SCI_SENSORS = ("sci_water_pressure",)

@@ -20,8 +20,10 @@ from pipeline.ingest.firmware import carry_forward
 from pipeline.ingest.missions import parse_mission_file
 from pipeline.ingest.navigation import navigation
 from pipeline.ingest.slocum import read_binaries
+from pipeline.ingest.steering import steering
 from pipeline.io import read_table, write_table
-from pipeline.schema import NAVIGATION, REJECTS, SEGMENTS, SENSORS, SETTINGS, SURFACINGS, WAYPOINTS, Table, empty_frame
+from pipeline.schema import (NAVIGATION, REJECTS, SEGMENTS, SENSORS, SETTINGS, STEERING, SURFACINGS, WAYPOINTS, Table,
+                             empty_frame)
 
 log = logging.getLogger(__name__)
 
@@ -29,7 +31,7 @@ log = logging.getLogger(__name__)
 MERGE_S = 600.0
 _PARTS = (SURFACINGS, SEGMENTS, REJECTS, SENSORS)
 #: partition tables with no deployment-level concatenation (large, read per mission)
-_PARTITION_ONLY = (NAVIGATION,)
+_PARTITION_ONLY = (NAVIGATION, STEERING)
 
 
 @dataclass
@@ -227,11 +229,12 @@ def _mission_tables(mission: str, got: _Collected, series, deployment: str, rule
         keys = keys.astype({"_src": np.int64, "_key": np.int64}).drop_duplicates(["_src", "_key"])
         sensors = sensors.merge(keys, on=["_src", "_key"], how="left")
         sensors["surfacing_id"] = np.where(sensors["_key"] >= 0, sensors["_new"].fillna(-1), -1)
-    return {SURFACINGS.name: s,
-            SEGMENTS.name: segments(s, series, rules) if len(s) > 1 else empty_frame(SEGMENTS),
+    seg = segments(s, series, rules) if len(s) > 1 else empty_frame(SEGMENTS)
+    return {SURFACINGS.name: s, SEGMENTS.name: seg,
             REJECTS.name: _frame(REJECTS, got.rejects.get(mission, []), deployment=deployment),
             SENSORS.name: _frame(SENSORS, sensors.astype({"surfacing_id": np.int32})),
-            NAVIGATION.name: navigation(series, list(files), deployment, mission)}
+            NAVIGATION.name: navigation(series, list(files), deployment, mission),
+            STEERING.name: steering(series, seg, deployment, mission)}
 
 
 def ingest(sources: Sequence[Path | str], deployment: str, out_dir: Path, cache_dirs: Sequence[Path | str] = (),

@@ -23,7 +23,9 @@ from pipeline.log import get_logger
 from pipeline.ocean.base import OceanReader
 from pipeline.replay.aiming import aim_glider, aim_ocean, flight_time_s
 from pipeline.replay.flight import fly
-from pipeline.schema import REPLAY, SEGMENTS, SETTINGS, TRACKS, empty_frame
+from pipeline.glider.steering import segment_residuals
+from pipeline.replay.checks import dr_check, ukf_ellipses
+from pipeline.schema import REPLAY, SEGMENTS, SETTINGS, STEERING, TRACKS, empty_frame
 
 log = get_logger(__name__)
 
@@ -34,8 +36,10 @@ TRACK_EVERY_S = 60.0
 #: (flag wpt_out_of_reach): segments last hours, so it is a bogus or far-off goal
 MAX_FLIGHT_S = 86400.0
 
+#: flags that say what the archive lacks rather than what went wrong with an aim
+INFO_FLAGS = ("no_c_heading",)
 #: flags a replay row may carry (docs/statistics.md explains them)
-FLAGS = ("not_a_dive", "no_waypoint", "no_start_fix", "no_end_fix", "wpt_out_of_reach", "no_current_estimate",
+FLAGS = ("not_a_dive", "no_c_heading", "no_waypoint", "no_start_fix", "no_end_fix", "wpt_out_of_reach", "no_current_estimate",
          "no_onboard_solution", "not_converged", "outside_ocean", "pred_glider_outside_ocean")
 
 
@@ -43,6 +47,11 @@ def mission_ids(deployment_dir: Path) -> list[str]:
     """Missions with a segments partition under ``deployment_dir/missions`` (sorted)."""
     root = Path(deployment_dir) / "missions"
     return sorted(p.parent.name for p in root.glob("*/segments.parquet") if p.parent.name != "_unassigned")
+
+
+def problem_flags(flags: pd.Series) -> pd.Series:
+    """The flags of each row without the informational ones (:data:`INFO_FLAGS`): '' = clean."""
+    return flags.fillna("").map(lambda f: ";".join(x for x in f.split(";") if x and x not in INFO_FLAGS))
 
 
 def mission_file_correction(deployment_dir: Path) -> bool | None:
@@ -136,7 +145,8 @@ def _aimable(seg: pd.DataFrame, speed_mps: np.ndarray) -> tuple[np.ndarray, np.n
 
 
 def replay_segments(seg: pd.DataFrame, ocean: OceanReader | None, params: ReplayParams,
-                    mission_files: bool | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
+                    mission_files: bool | None = None, steering: pd.DataFrame | None = None
+                    ) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Replay the segments of one mission.
 
     Parameters
@@ -149,6 +159,8 @@ def replay_segments(seg: pd.DataFrame, ocean: OceanReader | None, params: Replay
     mission_files : bool or None
         The mission files' u_use_current_correction (:func:`mission_file_correction`), for the
         segments whose own switch was not logged.
+    steering : pandas.DataFrame or None
+        The mission's STEERING rows (underwater c_heading records), for the heading residuals.
 
     Returns
     -------
@@ -202,7 +214,8 @@ def replay_segments(seg: pd.DataFrame, ocean: OceanReader | None, params: Replay
         if fo_idx.size:
             tracks = _tracks(seg.iloc[fo_idx], flight, m, params.time_step_s)
 
-    heading = seg["heading_deg"].to_numpy(float)
+    steer = segment_residuals(steering, seg["segment_id"].to_numpy()) if steering is not None else \
+        segment_residuals(empty_frame(STEERING), seg["segment_id"].to_numpy())
     out = seg[SEGMENTS.names].copy()
     extra = {
         "aim_glider_lat_deg": gl_lat, "aim_glider_lon_deg": gl_lon,
@@ -214,16 +227,19 @@ def replay_segments(seg: pd.DataFrame, ocean: OceanReader | None, params: Replay
         "pred_glider_miss_m": pg_miss, "ocean_miss_m": aim.miss_m,
         "ocean_iterations": aim.iterations.astype(np.int32), "flight_time_ocean_s": aim.flight_time_s,
         "actual_error_m": actual,
-        "heading_offset_deg": np.where(np.isfinite(heading), geo.wrap180(b_g - heading), np.nan),
+        **steer,
+        "heading_offset_deg": geo.wrap180(b_g - steer.pop("start_c_heading_deg")),
         "speed_used_mps": speed, "pitch_used_deg": pitch, "max_depth_used_m": depth,
         "current_correction": correction, "current_correction_source": correction_src,
         "onboard_speed_mps": u_onboard,
-        **_ukf_columns(r_o, b_o, depth, pitch, speed, params),
+        **ukf_ellipses(r_o, b_o, depth, pitch, speed, params, prefix="ukf"),
+        **dr_check(seg, u_onboard, depth, pitch, params),
         "ocean_source": np.full(n, "" if ocean is None else str(getattr(ocean, "name", type(ocean).__name__)),
                                 dtype=object),
         "ocean_synthetic": np.full(n, bool(getattr(ocean, "synthetic", False))),
         "flags": _flags({
-            "not_a_dive": ~seg["is_dive"].to_numpy(bool), "no_waypoint": ~have_w, "no_start_fix": ~have_l, "no_end_fix": ~have_f,
+            "not_a_dive": ~seg["is_dive"].to_numpy(bool), "no_c_heading": seg["is_dive"].to_numpy(bool) & (steer["heading_residual_n"] == 0),
+            "no_waypoint": ~have_w, "no_start_fix": ~have_l, "no_end_fix": ~have_f,
             "wpt_out_of_reach": have_l & have_w & ~reach,
             "no_current_estimate": correction & ~(np.isfinite(vx) & np.isfinite(vy)),
             "no_onboard_solution": use & ~np.isfinite(gl_lat),
@@ -233,6 +249,7 @@ def replay_segments(seg: pd.DataFrame, ocean: OceanReader | None, params: Replay
     }
     for name, values in extra.items():
         out[name] = values
+    out["ukf_bearing_error_deg"] = np.degrees(np.arctan2(out["ukf_semi_major_m"], r_o))
     return out[REPLAY.names].reset_index(drop=True), tracks
 
 
@@ -251,28 +268,6 @@ def _tracks(seg: pd.DataFrame, flight, m: int, time_step_s: float) -> pd.DataFra
         "depth_m": flight.depth_m[m:][rows, cols], "u_east_mps": flight.u_east_mps[m:][rows, cols],
         "v_north_mps": flight.v_north_mps[m:][rows, cols],
     })
-
-
-def _ukf_columns(length_m, heading_deg, depth_m, pitch_deg, speed_mps, params: ReplayParams) -> dict[str, np.ndarray]:
-    """UKF 3-sigma bounds per segment (pipeline.replay.ukf.segment_ellipses) for the flight
-    towards A_ocean: through-water length ``length_m`` along ``heading_deg``; the ellipse's
-    orientation is turned from track-relative to clockwise from true north, [0, 180)."""
-    names = ("ukf_semi_major_m", "ukf_semi_minor_m", "ukf_orientation_deg", "ukf_area_m2", "ukf_vertical_m")
-    n = len(length_m)
-    out = {k: np.full(n, np.nan) for k in names}
-    try:
-        from pipeline.replay.ukf import segment_ellipses
-    except ImportError:
-        log.warning("pipeline.replay.ukf.segment_ellipses not available: UKF columns left NaN")
-        return out
-    ok = np.isfinite(length_m)
-    if ok.any():
-        e = segment_ellipses(length_m[ok], depth_m[ok], pitch_deg=pitch_deg[ok], speed_mps=speed_mps[ok],
-                             noise=params.ukf)
-        for k, src in zip(names, ("semi_major_m", "semi_minor_m", "orientation_deg", "area_m2", "vertical_m")):
-            out[k][ok] = np.asarray(e[src], float)
-        out["ukf_orientation_deg"][ok] = np.mod(out["ukf_orientation_deg"][ok] + heading_deg[ok], 180.0)
-    return out
 
 
 def replay(deployment_dir: Path, params: ReplayParams = ReplayParams(), missions: Collection[str] | None = None,
@@ -313,18 +308,20 @@ def replay(deployment_dir: Path, params: ReplayParams = ReplayParams(), missions
             raise ReplayError(f"{deployment_dir / 'missions' / mission / SEGMENTS.path}: missing columns {missing}; "
                               "re-run the ingest stage")
         seg = seg.sort_values("segment_id")
+        steer_path = deployment_dir / "missions" / mission / STEERING.path
+        steering = read_table(steer_path) if steer_path.is_file() else None
         have_l, have_w, reach = _aimable(seg, _flight_settings(seg, params)[0])
         if not (have_l & have_w & reach).any():  # nothing to aim at: rows (all flagged), no ocean needed
-            rows, tracks = replay_segments(seg, None, params, mission_files)
+            rows, tracks = replay_segments(seg, None, params, mission_files, steering)
         else:
             reader = _ocean_for(deployment_dir, mission, ocean)
             try:
-                rows, tracks = replay_segments(seg, reader, params, mission_files)
+                rows, tracks = replay_segments(seg, reader, params, mission_files, steering)
             finally:
                 if ocean is None and hasattr(reader, "close"):
                     reader.close()
         out_dir = deployment_dir / "replay"
         written.append(write_table(rows, out_dir / f"{mission}.parquet", REPLAY.schema))
         written.append(write_table(tracks, out_dir / f"{mission}.tracks.parquet", TRACKS.schema))
-        log.info("replay %s: %d segments, %d flagged", mission, len(rows), int((rows["flags"] != "").sum()))
+        log.info("replay %s: %d segments, %d flagged", mission, len(rows), int((problem_flags(rows["flags"]) != "").sum()))
     return written

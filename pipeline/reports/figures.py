@@ -12,6 +12,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
+from pipeline.reports.firmware import dr_error_figure  # noqa: E402
 from pipeline.reports.png import content_key, save_png, up_to_date  # noqa: E402
 from pipeline.reports.tables import SURFACING, TABLES, differences, exclusions  # noqa: E402
 
@@ -96,7 +97,8 @@ def surfacing_error(replay_df: pd.DataFrame):
 
 
 def figures(replay_df: pd.DataFrame, tracks: dict[str, pd.DataFrame], out_dir: Path) -> list[Path]:
-    """Write ``map_<mission>.png``, ``histograms.png`` and ``surfacing_error.png`` into ``out_dir``."""
+    """Write ``map_<mission>.png``, ``histograms.png``, ``surfacing_error.png`` and ``dr_error.png``
+    into ``out_dir``."""
     out_dir = Path(out_dir)
     paths = []
     for mission, rows in replay_df.groupby("mission", sort=True):  # an unchanged mission keeps its map
@@ -107,4 +109,5 @@ def figures(replay_df: pd.DataFrame, tracks: dict[str, pd.DataFrame], out_dir: P
     key = content_key("deployment", replay_df)
     paths.append(_keyed(out_dir / "histograms.png", key, lambda: histograms(replay_df)))
     paths.append(_keyed(out_dir / "surfacing_error.png", key, lambda: surfacing_error(replay_df)))
+    paths.append(_keyed(out_dir / "dr_error.png", key, lambda: dr_error_figure(replay_df)))
     return paths

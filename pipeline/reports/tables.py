@@ -13,6 +13,8 @@ import pandas as pd
 
 from pipeline import geo
 from pipeline.io import atomic_path
+from pipeline.reports.firmware import dr_error_rows, firmware_rows
+from pipeline.reports.firmware import markdown as firmware_markdown
 from pipeline.schema import REPORT_TABLES
 
 #: table -> (X, Y, title): X and Y name the replay columns range_<x>_m / bearing_<x>_deg
@@ -124,7 +126,7 @@ def _scope_rows(scope: str, df: pd.DataFrame) -> list[dict]:
     add(HEADING, "n", np.nan, float(keep.sum()))
     for why, count in pd.Series(reason[~keep]).value_counts().sort_index().items():
         add(HEADING, f"excluded_{why}", np.nan, float(count))
-    return rows
+    return rows + firmware_rows(scope, df) + dr_error_rows(scope, df)
 
 
 def tables(replay_df: pd.DataFrame) -> pd.DataFrame:
@@ -190,7 +192,7 @@ def _n_segments(stats: pd.DataFrame, scope: str) -> int:
     return int(hit["range_m"].iloc[0]) if len(hit) else 0
 
 
-def to_markdown(stats: pd.DataFrame, sources: str) -> str:
+def to_markdown(stats: pd.DataFrame, sources: str, replay_df: pd.DataFrame | None = None) -> str:
     """The statistics as Markdown: one table per scope."""
     out = ["# Aiming replay: Tables 1-3", "",
            "Range difference = range(L, X) - range(L, Y) (m); bearing difference wrapped to [-180, 180) deg.",
@@ -204,6 +206,8 @@ def to_markdown(stats: pd.DataFrame, sources: str) -> str:
                 "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
         out += ["| " + " | ".join(r) + " |" for r in body]
         out += [""] + _by_reason(stats, scope)
+        if replay_df is not None:
+            out += firmware_markdown(stats, replay_df, scope)
     return "\n".join(out)
 
 
@@ -238,11 +242,12 @@ def to_latex(stats: pd.DataFrame) -> str:
     return "\n".join(out)
 
 
-def write_tables(stats: pd.DataFrame, out_dir: Path, sources: str) -> list[Path]:
-    """Write ``tables.csv``, ``tables.md`` and ``tables.tex`` into ``out_dir`` atomically."""
+def write_tables(stats: pd.DataFrame, out_dir: Path, sources: str, replay_df: pd.DataFrame | None = None) -> list[Path]:
+    """Write ``tables.csv``, ``tables.md`` and ``tables.tex`` into ``out_dir`` atomically
+    (``replay_df``: the rows, for the worst reproduced dives listed in ``tables.md``)."""
     out_dir = Path(out_dir)
     paths = []
-    for name, text in (("tables.csv", stats.to_csv(index=False)), ("tables.md", to_markdown(stats, sources)),
+    for name, text in (("tables.csv", stats.to_csv(index=False)), ("tables.md", to_markdown(stats, sources, replay_df)),
                        ("tables.tex", to_latex(stats))):
         with atomic_path(out_dir / name) as tmp:
             tmp.write_text(text)

@@ -30,11 +30,11 @@ PACKAGE = Path(__file__).resolve().parents[1]
 CORE = ("__init__.py", "types.py", "errors.py", "config.py", "schema.py", "geo.py", "io.py")
 #: sub-packages of ``pipeline`` whose source makes up each stage's code version
 STAGE_CODE: dict[str, tuple[str, ...]] = {
-    "simulate": ("sim", "ocean", "replay"),
+    "simulate": ("sim", "ocean", "replay", "glider"),
     "ingest": ("ingest",),
     "aggregate": ("ingest",),
     "fetch": ("ocean",),
-    "replay": ("replay", "ocean"),
+    "replay": ("replay", "ocean", "glider"),
     "report": ("reports", "replay"),
     "export": ("export",),
     "og1": ("export",),

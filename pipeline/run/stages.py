@@ -20,7 +20,7 @@ from pipeline.errors import PipelineError
 from pipeline.ingest.files import DEPLOYMENT_KEY, UNASSIGNED
 from pipeline.io import read_json
 from pipeline.run.catalog import Deployment
-from pipeline.schema import NAVIGATION, REJECTS, SEGMENTS, SENSORS, SETTINGS, SURFACINGS, WAYPOINTS
+from pipeline.schema import NAVIGATION, REJECTS, SEGMENTS, SENSORS, SETTINGS, STEERING, SURFACINGS, WAYPOINTS
 
 #: Stages per mission: ingest, fetch, replay, export, verify. Deployment-level stages run in the
 #: driver: ``simulate`` first, ``ingest`` of the mission files (.ma/.mi -> waypoints, settings)
@@ -135,7 +135,8 @@ def inputs(stage: str, dep: Deployment, mission: str | None, sources: tuple[Path
             files += sorted(Path(dep.ocean.path).parent.glob(Path(dep.ocean.path).name))
         return files
     if stage == "replay":
-        return [m / SEGMENTS.path, m / SURFACINGS.path, d / SETTINGS.path, d / "ocean" / f"{mission}.json"]
+        return [m / SEGMENTS.path, m / SURFACINGS.path, m / STEERING.path, d / SETTINGS.path,
+                d / "ocean" / f"{mission}.json"]
     if stage == "report":
         return _files(d / "replay", "*.parquet")
     if stage == "og1":

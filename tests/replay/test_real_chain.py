@@ -16,7 +16,7 @@ from pipeline.ingest import ingest
 from pipeline.io import read_table
 from pipeline.ocean.fetch import fetch
 from pipeline.replay import replay
-from pipeline.replay.stage import MAX_FLIGHT_S
+from pipeline.replay.stage import MAX_FLIGHT_S, problem_flags
 from pipeline.reports import report
 
 GUTILS = ("modena-20160909T1758", "ramses-20160909T2028", "salacia-20160919T2028", "ramses-20170516T1345",
@@ -50,7 +50,7 @@ def _check(dep: Path, seg: pd.DataFrame, rows: pd.DataFrame) -> None:
     assert (rows.loc[used, "ocean_source"] == SPEC.name).all() and rows.loc[used, "ocean_synthetic"].all()
     unaimed = rows.loc[~used, "flags"].str.contains("no_waypoint|wpt_out_of_reach|no_start_fix")
     assert unaimed.all()
-    clean = rows["flags"] == ""
+    clean = problem_flags(rows["flags"]) == ""
     assert clean.mean() > 0.5
     ok = rows[clean]
     # A_ocean lands on W through the model; A_glider is the firmware formula
@@ -71,7 +71,7 @@ def test_chain_on_a_real_deployment(shared_data, tmp_path):
     dep, seg, rows = _chain(shared_data, "ramses-20170905T1728", tmp_path, ReplayParams(use_measured_depth=False))
     _check(dep, seg, rows)
     assert rows["max_depth_used_m"].eq(60.0).all()
-    assert np.isfinite(rows.loc[rows["flags"] == "", "ukf_semi_major_m"]).all()
+    assert np.isfinite(rows.loc[problem_flags(rows["flags"]) == "", "ukf_semi_major_m"]).all()
 
 
 @pytest.mark.slow

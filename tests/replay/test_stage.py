@@ -13,7 +13,8 @@ from pipeline.io import read_table, write_table
 from pipeline.ocean.zoo import UniformCurrent
 from pipeline.replay import replay
 from pipeline.replay.aiming import aim_glider
-from pipeline.schema import REPLAY, SETTINGS, TRACKS
+from pipeline.replay.stage import problem_flags
+from pipeline.schema import REPLAY, SETTINGS, STEERING, TRACKS
 
 OCEAN = UniformCurrent(name="uniform-test", u_east_mps=0.05, v_north_mps=-0.03)
 
@@ -25,9 +26,9 @@ def test_replay_writes_every_segment(deployment):
     seg = read_table(deployment / "missions" / "g-2016-253-0" / "segments.parquet")
     rows = read_table(deployment / "replay" / "g-2016-253-0.parquet")
     assert list(rows.columns) == REPLAY.names and len(rows) == len(seg)
-    assert rows["flags"].tolist()[:3] == ["no_current_estimate", "", "no_waypoint"]
+    assert problem_flags(rows["flags"]).tolist()[:3] == ["no_current_estimate", "", "no_waypoint"]
     assert np.isnan(rows.loc[2, "aim_ocean_lat_deg"]) and rows.loc[2, "ocean_iterations"] == 0
-    ok = rows["flags"] == ""
+    ok = problem_flags(rows["flags"]) == ""
     r = rows[ok]
     # ranges/bearings recomputed from the aim points with pyproj directly
     rng, brg = geo.inverse(r["start_lat_deg"], r["start_lon_deg"], r["aim_ocean_lat_deg"], r["aim_ocean_lon_deg"])
@@ -41,7 +42,9 @@ def test_replay_writes_every_segment(deployment):
                                                              r["wpt_lat_deg"], r["wpt_lon_deg"])[0], atol=1e-6)
     np.testing.assert_allclose(r["actual_error_m"], geo.inverse(r["end_lat_deg"], r["end_lon_deg"],
                                                                 r["wpt_lat_deg"], r["wpt_lon_deg"])[0])
-    np.testing.assert_allclose(r["heading_offset_deg"], geo.wrap180(r["bearing_glider_deg"] - r["heading_deg"]))
+    # no c_heading in this archive: no heading comparison, and the rows say so
+    assert rows["heading_offset_deg"].isna().all() and rows["heading_residual_n"].eq(0).all()
+    assert rows["flags"].str.contains("no_c_heading").all()
     assert (r["ocean_miss_m"] < 1.0).all()
     # the predicted surfacing towards A_ocean is W (within the tolerance)
     assert (geo.inverse(r["pred_ocean_lat_deg"], r["pred_ocean_lon_deg"], r["wpt_lat_deg"], r["wpt_lon_deg"])[0] < 1.0).all()
@@ -85,13 +88,49 @@ def test_bearings_wrap_across_north(tmp_path, factories):
     lat0, lon0 = seg.loc[0, "start_lat_deg"], seg.loc[0, "start_lon_deg"]
     seg.loc[0, ["wpt_lat_deg", "wpt_lon_deg"]] = geo.forward(lat0, lon0, 358.0, 3000.0)
     seg.loc[0, ["water_vx_mps", "water_vy_mps"]] = [-0.02, 0.0]  # pushes west: aim east of north
-    seg.loc[0, "heading_deg"] = 359.0
     dep = write_deployment(tmp_path / "n", {"g-2016-253-0": seg})
+    _write_steering(dep, seg, c_heading_deg=[359.0, 1.0])
     replay(dep, ocean=UniformCurrent(u_east_mps=-0.02))
     row = read_table(dep / "replay" / "g-2016-253-0.parquet").iloc[0]
     assert row["bearing_wpt_deg"] == pytest.approx(358.0, abs=1e-6)
     assert 0.0 < row["bearing_glider_deg"] < 10.0 and 0.0 < row["bearing_ocean_deg"] < 10.0
     assert 0.0 < row["heading_offset_deg"] < 11.0
+
+
+def _write_steering(dep, seg, c_heading_deg):
+    """A STEERING partition for segment 0 of ``seg``: records at L and 10 min later, commanding
+    ``c_heading_deg``, DR at L, the glider's current and speed in force, correction on."""
+    n = len(c_heading_deg)
+    r = seg.iloc[0]
+    st = pd.DataFrame({
+        "deployment": "t", "glider": "g", "mission": r["mission"], "segment_id": np.zeros(n, np.int32),
+        "time_utc": pd.Timestamp(r["start_time_utc"]) + pd.to_timedelta(np.arange(n) * 600.0, "s"),
+        "c_heading_deg": c_heading_deg, "x_lmc_m": np.nan, "y_lmc_m": np.nan, "wpt_x_lmc_m": np.nan,
+        "wpt_y_lmc_m": np.nan, "lat_deg": r["start_lat_deg"], "lon_deg": r["start_lon_deg"],
+        "wpt_lat_deg": r["wpt_lat_deg"], "wpt_lon_deg": r["wpt_lon_deg"], "water_vx_mps": r["water_vx_mps"],
+        "water_vy_mps": r["water_vy_mps"], "avg_speed_mps": ReplayParams().speed_mps, "current_correction": True,
+    })
+    write_table(st, dep / "missions" / r["mission"] / STEERING.path, STEERING.schema)
+    return st
+
+
+def test_heading_residual_against_the_closed_form(tmp_path, factories):
+    """At L the controller steers for A_glider (the firmware form from L): a c_heading equal to
+    the bearing L -> A_glider has zero residual; 2 deg more gives a residual of 2 deg."""
+    make_segments, write_deployment = factories
+    seg = make_segments(1)
+    r = seg.iloc[0]
+    glat, glon = aim_glider(r["start_lat_deg"], r["start_lon_deg"], r["wpt_lat_deg"], r["wpt_lon_deg"],
+                            r["water_vx_mps"], r["water_vy_mps"], speed_mps=ReplayParams().speed_mps)
+    brg = float(geo.inverse(r["start_lat_deg"], r["start_lon_deg"], glat, glon)[1][0])
+    dep = write_deployment(tmp_path / "h", {"g-2016-253-0": seg})
+    _write_steering(dep, seg, c_heading_deg=[brg, (brg + 2.0) % 360.0])
+    replay(dep, ocean=OCEAN)
+    row = read_table(dep / "replay" / "g-2016-253-0.parquet").iloc[0]
+    assert row["heading_residual_n"] == 2
+    assert row["heading_residual_max_deg"] == pytest.approx(2.0, abs=1e-6)
+    assert row["heading_residual_rms_deg"] == pytest.approx(np.sqrt(2.0), abs=1e-6)
+    assert row["heading_offset_deg"] == pytest.approx(0.0, abs=1e-6) and "no_c_heading" not in row["flags"]
 
 
 def test_missing_inputs_raise(tmp_path, deployment):
@@ -147,6 +186,6 @@ def test_missions_without_an_aimable_segment_need_no_ocean(tmp_path, factories):
     dep = write_deployment(tmp_path / "f", {"g-2016-253-5": far, "g-2016-253-6": empty})
     replay(dep)  # no ocean given and none fetched: not needed
     rows = read_table(dep / "replay" / "g-2016-253-5.parquet")
-    assert rows["flags"].tolist() == ["wpt_out_of_reach", "no_waypoint"]
+    assert problem_flags(rows["flags"]).tolist() == ["wpt_out_of_reach", "no_waypoint"]
     assert rows["ocean_source"].eq("").all() and np.isnan(rows["aim_ocean_lat_deg"]).all()
     assert len(read_table(dep / "replay" / "g-2016-253-6.parquet")) == 0

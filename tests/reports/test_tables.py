@@ -163,4 +163,4 @@ def test_report_redraws_only_the_figures_whose_inputs_changed(tmp_path):
     report(dep)
     after = {p.name: p.stat().st_mtime_ns for p in figs.glob("*.png")}
     redrawn = {n for n in after if after[n] != before[n]}
-    assert redrawn == {"map_g-2016-260-1.png", "histograms.png", "surfacing_error.png"}
+    assert redrawn == {"map_g-2016-260-1.png", "histograms.png", "surfacing_error.png", "dr_error.png"}
