@@ -74,7 +74,11 @@ class ReplayParams:
     #: end segments on whole yos, as a glider does (off in the paper's computation)
     whole_yos: bool = False
     tolerance_m: float = 1.0
+    #: flights per segment at most, for the aims through a field (pipeline.glider.solver)
     max_iterations: int = 30
+    #: the longest dive a glider may take (s): an aim needing a longer flight is no aim
+    #: (flag aim_beyond_max_dive), a waypoint farther than this at speed_mps is out of reach
+    max_dive_s: float = 86400.0
     #: integration step of the flight model (s)
     time_step_s: float = 20.0
     ukf: UkfNoise = field(default_factory=UkfNoise)
@@ -86,6 +90,7 @@ class ReplayParams:
         _positive("replay.default_max_depth_m", self.default_max_depth_m)
         _positive("replay.tolerance_m", self.tolerance_m)
         _positive("replay.time_step_s", self.time_step_s)
+        _positive("replay.max_dive_s", self.max_dive_s)
         if self.max_iterations < 1:
             raise ConfigError(f"replay.max_iterations must be >= 1, got {self.max_iterations!r}")
         for name, allowed in (("onboard_form", OnboardForm), ("onboard_speed", OnboardSpeed)):

@@ -264,8 +264,8 @@ _REPLAY_EXTRA = (
     Col("pred_ocean_lat_deg", F64, "deg", "predicted surfacing flying towards A_ocean through the ocean model, latitude"),
     Col("pred_ocean_lon_deg", F64, "deg", "predicted surfacing flying towards A_ocean, longitude"),
     Col("pred_glider_miss_m", F64, "m", "|predicted surfacing (A_glider) - W|"),
-    Col("ocean_miss_m", F64, "m", "|F(A_ocean) - W| at the last fixed-point iteration"),
-    Col("ocean_iterations", I32, "", "fixed-point iterations used for A_ocean"),
+    Col("ocean_miss_m", F64, "m", "|F(A) - W| of the last flight of the A_ocean solver (pipeline.glider.solver)"),
+    Col("ocean_iterations", I32, "", "flights the A_ocean solver flew"),
     Col("flight_time_ocean_s", F64, "s", "T(A_ocean) = |A_ocean - L| / U"),
     Col("actual_error_m", F64, "m", "actual surfacing error |end fix - W|"),
     Col("heading_offset_deg", F64, "deg", "bearing_glider_deg (the paper-form aim from L) - the c_heading the glider commanded at "
@@ -322,6 +322,51 @@ TRACKS = Table(
     ),
 )
 
+AIMS = Table(
+    "aims",
+    "aims/<mission>.parquet",
+    "One row per segment and registered aiming method (pipeline.aiming): its aim point and how it would have done "
+    "in the segment's realised current (docs/aiming.md).",
+    _ID
+    + (
+        Col("segment_id", I32, "", "segment"),
+        Col("method", STR, "", "aiming method: glider | ocean | persistence | tidal | fleet | hybrid | oracle | (registered)"),
+        Col("status", STR, "", "ok | no_solution | aim_beyond_max_dive | not_converged | no_forecast | not_aimed; the aim is "
+                               "NaN unless ok"),
+        Col("aim_lat_deg", F64, "deg", "aim point A, latitude"),
+        Col("aim_lon_deg", F64, "deg", "aim point A, longitude"),
+        Col("range_m", F64, "m", "range from L to A"),
+        Col("bearing_deg", F64, "deg", "bearing from L to A, clockwise from true north"),
+        Col("flight_time_s", F64, "s", "T = |A - L| / speed_mps: the planned flight"),
+        Col("speed_mps", F64, "m/s", "through-water speed the method aimed with"),
+        Col("forecast_vx_mps", F64, "m/s", "the constant current the method believed, east (hybrid: the bias it added to the "
+                                           "model; NaN for the ocean model)"),
+        Col("forecast_vy_mps", F64, "m/s", "the constant current the method believed, north"),
+        Col("pred_lat_deg", F64, "deg", "surfacing of its last flight through its field (NaN for constant-current methods)"),
+        Col("pred_lon_deg", F64, "deg", "surfacing of its last flight, longitude"),
+        Col("flights", I32, "", "flights the solver flew (0 for closed forms)"),
+        Col("realised_lat_deg", F64, "deg", "where the glider lands aiming at A for T in the segment's realised current "
+                                            "(depth-uniform): A + v_realised T, latitude"),
+        Col("realised_lon_deg", F64, "deg", "that landing, longitude"),
+        Col("realised_miss_m", F64, "m", "|realised landing - W| (NaN without an aim or a realised current)"),
+    ),
+)
+
+FORECASTS = Table(
+    "forecasts",
+    "forecasts/<mission>.parquet",
+    "Deployment-level current forecasts per segment (tidal fit, fleet objective analysis), causal: each uses only "
+    "currents realised before the segment's dive (pipeline.aiming.forecasts).",
+    _ID
+    + (
+        Col("segment_id", I32, "", "segment"),
+        Col("method", STR, "", "tidal | fleet"),
+        Col("water_vx_mps", F64, "m/s", "forecast depth-averaged current over the dive, east (NaN: none)"),
+        Col("water_vy_mps", F64, "m/s", "forecast current, north"),
+        Col("n_used", I32, "", "observations (tidal) or gliders (fleet) the forecast used"),
+    ),
+)
+
 REPORT_TABLES = Table(
     "report_tables",
     "reports/tables.csv",
@@ -329,7 +374,8 @@ REPORT_TABLES = Table(
     "(docs/statistics.md).",
     (
         Col("scope", STR, "", "mission id, or 'deployment'"),
-        Col("table", STR, "", "table1 | table2 | table3 | surfacing_error (arrivals) | surfacing_error_<reason> | "
+        Col("table", STR, "", "table1 | table2 | table3 | surfacing_error (arrivals) | surfacing_error_<reason> | methods "
+                              "(statistic <method>:<name>: realised misses, docs/aiming.md) | "
                               "heading_offset | firmware (heading controller vs c_heading; values in bearing_deg) | "
                               "dr_error (DR error vs the UKF; values in range_m: m, a ratio or a fraction as the "
                               "statistic names)"),
@@ -405,7 +451,8 @@ TWIN = Table(
     ),
 )
 
-TABLES: tuple[Table, ...] = (SURFACINGS, SEGMENTS, REJECTS, SENSORS, NAVIGATION, STEERING, WAYPOINTS, SETTINGS, REPLAY, TRACKS, REPORT_TABLES, TRUTH, TWIN)
+TABLES: tuple[Table, ...] = (SURFACINGS, SEGMENTS, REJECTS, SENSORS, NAVIGATION, STEERING, WAYPOINTS, SETTINGS, REPLAY, TRACKS,
+                             AIMS, FORECASTS, REPORT_TABLES, TRUTH, TWIN)
 
 
 @dataclass(frozen=True)

@@ -3,7 +3,7 @@
 The tests and ``bench/export.py`` use it to write missions of any length without running the
 ingest and replay stages; every row is labelled ``ocean_synthetic = True``. Geometry is
 consistent: ranges and bearings come from :mod:`pipeline.geo`, tracks run from L to the
-predicted surfacing of A_ocean on the sawtooth of :func:`pipeline.replay.flight.sawtooth_depth_m`.
+predicted surfacing of A_ocean on the sawtooth of :func:`pipeline.glider.flight.sawtooth_depth_m`.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ import pandas as pd
 
 from pipeline import geo
 from pipeline.io import write_table
-from pipeline.replay.flight import sawtooth_depth_m
+from pipeline.glider.flight import sawtooth_depth_m
 from pipeline.schema import REPLAY, SURFACINGS, TRACKS
 
 SPEED_MPS = 0.75 / 3.6
@@ -108,6 +108,11 @@ def synthetic_mission(n_segments: int = 12, *, deployment: str = "demo", glider:
         "current_correction": np.ones(n, bool), "ukf_semi_major_m": semi_major,
         "ukf_semi_minor_m": 0.08 * semi_major, "ukf_orientation_deg": np.mod(b_o + 16.7, 180.0),
         "ukf_area_m2": np.pi * semi_major * 0.08 * semi_major, "ukf_vertical_m": np.full(n, 6.09),
+        "heading_residual_rms_deg": np.full(n, 0.01), "heading_residual_max_deg": np.full(n, 0.05),
+        "heading_residual_n": np.full(n, 100, np.int32), "ukf_bearing_error_deg": np.degrees(np.arctan2(semi_major, r_o)),
+        "dr_ukf_semi_major_m": semi_major, "dr_ukf_semi_minor_m": 0.08 * semi_major,
+        "dr_ukf_orientation_deg": np.mod(b_o + 90.0, 180.0), "dr_error_mahalanobis": np.zeros(n),
+        "dr_error_in_3sigma": np.ones(n, bool),
         "ocean_source": "synthetic-coastal", "ocean_synthetic": np.ones(n, bool), "flags": "",
     })
 

@@ -29,7 +29,7 @@ import pandas as pd
 import xarray as xr
 
 from pipeline import geo, io
-from pipeline.config import MAX_WAYPOINT_RANGE_M, OceanSourceSpec
+from pipeline.config import MAX_WAYPOINT_RANGE_M, OceanSourceSpec, ReplayParams
 from pipeline.errors import ConfigError, NotCoveredError, OutsideSpatialCoverageError, OutsideTemporalCoverageError
 from pipeline.log import get_logger
 from pipeline.ocean import zoo
@@ -53,6 +53,26 @@ _MAY_BE_ZERO = ("zeta", "angle")
 #: extent of synthetic oceans beyond the segments (options ``margin_deg``, ``time_pad_h``)
 SYNTHETIC_MARGIN_DEG = 0.15
 SYNTHETIC_TIME_PAD_H = 12.0
+#: subsets are cut for the replayed flights, not only for the real dives: snapshots through the
+#: start + the longest dive any method may fly (ReplayParams.max_dive_s), and the box padded by the
+#: distance a flight covers in the extra time at U + this current, at most MAX_PAD_M
+PAD_CURRENT_MPS = 0.5
+MAX_PAD_M = 15_000.0
+
+
+def flight_window(seg: pd.DataFrame, params: ReplayParams = ReplayParams()) -> dict:
+    """The time and room the replayed flights of ``seg`` may need beyond the real dives: until
+    the last start + ``max_dive_s``, and ``pad_deg``, the distance reachable in the extra time (in
+    degrees of latitude, at most ``MAX_PAD_M``); ``why`` says so."""
+    t0, t1 = utc_ns(seg["start_time_utc"]), utc_ns(seg["end_time_utc"])
+    until = t0 + np.timedelta64(int(params.max_dive_s * 1e9), "ns")
+    extra_s = (until - t1).astype("timedelta64[ns]").astype(np.int64) / 1e9
+    reach_m = min(float(np.nanmax(np.clip((params.speed_mps + PAD_CURRENT_MPS) * extra_s, 0.0, None), initial=0.0)),
+                  MAX_PAD_M)
+    ok = ~np.isnat(until)
+    return {"until": until[ok].max() if ok.any() else None, "pad_deg": reach_m / 111_000.0,
+            "why": f"replayed flights of up to max_dive_s = {params.max_dive_s:.0f} s from each dive start, reaching "
+                   f"{reach_m:.0f} m beyond the dives (U + {PAD_CURRENT_MPS} m/s, at most {MAX_PAD_M:.0f} m)"}
 
 
 @dataclass
@@ -217,15 +237,16 @@ def _write_subset(sub: xr.Dataset, path: Path) -> None:
         sub.to_netcdf(tmp, engine="netcdf4", format="NETCDF4")
 
 
-def _synthetic(spec: OceanSourceSpec, seg: pd.DataFrame, cache_dir: Path, mission: str):
+def _synthetic(spec: OceanSourceSpec, seg: pd.DataFrame, cache_dir: Path, mission: str, params: ReplayParams):
     lat, lon = _points(seg)
     opts = dict(spec.synthetic)
     # generated data costs nothing to extend: room for replayed flights that go further and last
     # longer than the real dives (an on-board aim point far from the waypoint)
-    m = float(opts.get("margin_deg", max(spec.margin_deg, SYNTHETIC_MARGIN_DEG)))
+    window = flight_window(seg, params)
+    m = float(opts.get("margin_deg", max(spec.margin_deg, SYNTHETIC_MARGIN_DEG))) + window["pad_deg"]
     pad = np.timedelta64(int(float(opts.get("time_pad_h", SYNTHETIC_TIME_PAD_H)) * 3600), "s")
     lat_range, lon_range = (lat.min() - m, lat.max() + m), (lon.min() - m, lon.max() + m)
-    t0, t1 = utc_ns(seg["start_time_utc"]).min(), utc_ns(seg["end_time_utc"]).max()
+    t0, t1 = utc_ns(seg["start_time_utc"]).min(), max(utc_ns(seg["end_time_utc"]).max(), window["until"])
     hour = np.timedelta64(1, "h")
     times = np.arange(t0.astype("datetime64[h]") - hour, (t1 + pad).astype("datetime64[h]") + 2 * hour, hour)
     gen = {k: opts[k] for k in ("resolution_m", "n_levels", "vtransform", "vstretching", "angle_deg",
@@ -241,8 +262,10 @@ def _synthetic(spec: OceanSourceSpec, seg: pd.DataFrame, cache_dir: Path, missio
     return path, fresh
 
 
-def _fetch_real(spec: OceanSourceSpec, seg: pd.DataFrame, cache_dir: Path, mission: str):
+def _fetch_real(spec: OceanSourceSpec, seg: pd.DataFrame, cache_dir: Path, mission: str, params: ReplayParams):
     t0, t1 = utc_ns(seg["start_time_utc"]).min(), utc_ns(seg["end_time_utc"]).max()
+    until = flight_window(seg, params)["until"]
+    t1 = max(t1, until) if until is not None and not np.isnat(until) else t1  # the files the flights need too
     if spec.location == "template":
         step_s = int(round(spec.template_step_h * 3600))
         s0 = (t0.astype("datetime64[s]").astype(np.int64) // step_s - 1) * step_s
@@ -262,10 +285,11 @@ def _fetch_real(spec: OceanSourceSpec, seg: pd.DataFrame, cache_dir: Path, missi
     if covered.empty:
         return None, False, status, paths
     lat, lon = _points(covered)
-    c0, c1 = utc_ns(covered["start_time_utc"]).min(), utc_ns(covered["end_time_utc"]).max()
+    window = flight_window(covered, params)
+    c0, c1 = utc_ns(covered["start_time_utc"]).min(), max(utc_ns(covered["end_time_utc"]).max(), window["until"])
     k0 = int(np.searchsorted(reader.times, c0, side="right")) - 1
-    k1 = int(np.searchsorted(reader.times, c1, side="left"))
-    box = _index_box(reader, lat, lon, spec.margin_deg)
+    k1 = min(int(np.searchsorted(reader.times, c1, side="left")), len(reader.times) - 1)
+    box = _index_box(reader, lat, lon, spec.margin_deg + window["pad_deg"])
     # a segment of unknown dive depth may have gone to the bottom: then every level is kept
     max_depth = float(covered["max_depth_m"].max()) if covered["max_depth_m"].notna().all() else np.inf
     kind = spec.kind if spec.kind else reader.attrs["kind"]
@@ -291,15 +315,16 @@ def _fetch_real(spec: OceanSourceSpec, seg: pd.DataFrame, cache_dir: Path, missi
 
 
 def fetch(deployment_dir: Path, spec: OceanSourceSpec, cache_dir: Path,
-          missions: Collection[str] | None = None) -> FetchResult:
+          missions: Collection[str] | None = None, params: ReplayParams = ReplayParams()) -> FetchResult:
     """Fetch (or generate, for ``synthetic`` sources) each mission's ocean subset into
-    ``cache_dir`` and write ``deployment_dir/ocean/<mission>.json``; see the module docstring."""
+    ``cache_dir`` and write ``deployment_dir/ocean/<mission>.json``; see the module docstring.
+    ``params``: the replay's, whose flights the subset must hold (:func:`flight_window`)."""
     deployment_dir, cache_dir = Path(deployment_dir), Path(cache_dir)
     cache_dir.mkdir(parents=True, exist_ok=True)
     result = FetchResult()
     for mission, seg in mission_segments(deployment_dir, missions).items():
         record_path = deployment_dir / "ocean" / f"{mission}.json"
-        request = _key(spec.to_dict(), seg[["segment_id", "start_time_utc", "end_time_utc", "start_lat_deg",
+        request = _key(spec.to_dict(), params.max_dive_s, params.speed_mps, seg[["segment_id", "start_time_utc", "end_time_utc", "start_lat_deg",
                                              "start_lon_deg", "wpt_lat_deg", "wpt_lon_deg", "end_lat_deg",
                                              "end_lon_deg", "max_depth_m"]].to_json(date_format="iso"))
         if record_path.exists():
@@ -319,17 +344,19 @@ def fetch(deployment_dir: Path, spec: OceanSourceSpec, cache_dir: Path,
             status = [{"segment_id": int(s), "error": OutsideSpatialCoverageError.__name__,
                        "message": "no finite start, waypoint or end position"} for s in seg["segment_id"]]
         elif spec.location == "synthetic":
-            path, fresh = _synthetic(spec, seg, cache_dir, mission)
+            path, fresh = _synthetic(spec, seg, cache_dir, mission, params)
             status = [{"segment_id": int(s), "error": "", "message": ""} for s in seg["segment_id"]]
             paths = ["synthetic"]
         elif spec.location in ("opendap", "template") and is_remote(spec.path):
             # a whole try reopens the source: a connection that broke mid-read stays broken
-            path, fresh, status, paths = with_retries(lambda: _fetch_real(spec, seg, cache_dir, mission),
+            path, fresh, status, paths = with_retries(lambda: _fetch_real(spec, seg, cache_dir, mission, params),
                                                       f"fetch {spec.name} for mission {mission}")
         else:
-            path, fresh, status, paths = _fetch_real(spec, seg, cache_dir, mission)
+            path, fresh, status, paths = _fetch_real(spec, seg, cache_dir, mission, params)
+        window = flight_window(seg, params) if len(seg) else {"until": None, "pad_deg": 0.0, "why": "no segments"}
         record = {"mission": mission, "source": spec.to_dict(), "paths": paths, "request_key": request,
-                  "synthetic": spec.location == "synthetic", "segments": status, "cache_file": None}
+                  "synthetic": spec.location == "synthetic", "segments": status, "cache_file": None,
+                  "window": {"until": str(window["until"]), "pad_deg": window["pad_deg"], "why": window["why"]}}
         if path is not None:
             reader = open_reader(path, spec.kind)
             cov = reader.coverage()

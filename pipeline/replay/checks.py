@@ -40,13 +40,15 @@ def mahalanobis(err_east_m, err_north_m, semi_major_m, semi_minor_m, orientation
     return np.hypot(along / (semi_major_m / 3.0), cross / (semi_minor_m / 3.0))
 
 
-def dr_check(seg: pd.DataFrame, speed_mps: np.ndarray, depth_m: np.ndarray, pitch_deg: np.ndarray,
-             params: ReplayParams) -> dict[str, np.ndarray]:
+def dr_check(seg: pd.DataFrame, own_speed_mps: np.ndarray, speed_mps: np.ndarray, depth_m: np.ndarray,
+             pitch_deg: np.ndarray, params: ReplayParams) -> dict[str, np.ndarray]:
     """The UKF ellipse of each dive as flown, centred on the glider's DR position on arrival,
     and where the end fix lies in it: ``dr_ukf_*``, ``dr_error_mahalanobis``, ``dr_error_in_3sigma``.
 
-    The dive is taken as a straight flight of ``speed_mps x underwater_s`` along L -> DR position.
-    Real DR errors also hold the error of the current estimate, which the UKF does not model."""
+    The dive is taken as a straight flight of ``own_speed_mps x underwater_s`` (its through-water
+    length) along L -> DR position, filtered at the replay's flight speed ``speed_mps`` (the
+    ellipse grows with the length; one speed keeps the UKF to its cached depth nodes). Real DR
+    errors also hold what the DR did not know of the current, which the UKF does not model."""
     la, lo = seg["start_lat_deg"].to_numpy(float), seg["start_lon_deg"].to_numpy(float)
     da, do = seg["end_dr_lat_deg"].to_numpy(float), seg["end_dr_lon_deg"].to_numpy(float)
     fa, fo = seg["end_lat_deg"].to_numpy(float), seg["end_lon_deg"].to_numpy(float)
@@ -55,7 +57,7 @@ def dr_check(seg: pd.DataFrame, speed_mps: np.ndarray, depth_m: np.ndarray, pitc
     bearing = np.full(n, np.nan)
     if ok.any():
         bearing[ok] = geo.inverse(la[ok], lo[ok], da[ok], do[ok])[1]
-    length = np.where(ok, speed_mps * seg["underwater_s"].to_numpy(float), np.nan)
+    length = np.where(ok, own_speed_mps * seg["underwater_s"].to_numpy(float), np.nan)
     out = ukf_ellipses(length, bearing, depth_m, pitch_deg, speed_mps, params, prefix="dr_ukf",
                        keys=("semi_major_m", "semi_minor_m", "orientation_deg"))
     d = np.full(n, np.nan)

@@ -21,25 +21,24 @@ from pipeline.errors import ReplayError
 from pipeline.io import read_table, write_table
 from pipeline.log import get_logger
 from pipeline.ocean.base import OceanReader
-from pipeline.replay.aiming import aim_glider, aim_ocean, flight_time_s
-from pipeline.replay.flight import fly
+from pipeline.aiming import AimContext
+from pipeline.glider.flight import fly
+from pipeline.glider.onboard import flight_time_s
 from pipeline.glider.steering import segment_residuals
 from pipeline.replay.checks import dr_check, ukf_ellipses
-from pipeline.schema import REPLAY, SEGMENTS, SETTINGS, STEERING, TRACKS, empty_frame
+from pipeline.replay.methods import aim_all, aims_table
+from pipeline.schema import AIMS, FORECASTS, REPLAY, SEGMENTS, SETTINGS, STEERING, TRACKS, empty_frame
 
 log = get_logger(__name__)
 
 #: spacing of the samples kept in the TRACKS table (s)
 TRACK_EVERY_S = 60.0
 
-#: a waypoint farther than this flight time at speed U (s) is not aimed at by the ocean model
-#: (flag wpt_out_of_reach): segments last hours, so it is a bogus or far-off goal
-MAX_FLIGHT_S = 86400.0
-
 #: flags that say what the archive lacks rather than what went wrong with an aim
 INFO_FLAGS = ("no_c_heading",)
 #: flags a replay row may carry (docs/statistics.md explains them)
-FLAGS = ("not_a_dive", "no_c_heading", "no_waypoint", "no_start_fix", "no_end_fix", "wpt_out_of_reach", "no_current_estimate",
+FLAGS = ("not_a_dive", "no_c_heading", "no_waypoint", "no_start_fix", "no_end_fix", "wpt_out_of_reach", "no_solution",
+         "aim_beyond_max_dive", "no_current_estimate",
          "no_onboard_solution", "not_converged", "outside_ocean", "pred_glider_outside_ocean")
 
 
@@ -94,6 +93,11 @@ def onboard_speed(seg: pd.DataFrame, params: ReplayParams) -> np.ndarray:
     return np.where(np.isfinite(own) & (own > 0), own, params.speed_mps)
 
 
+def _optional(path: Path) -> pd.DataFrame | None:
+    """A table the replay can do without (STEERING, FORECASTS): None when it was not written."""
+    return read_table(path) if path.is_file() else None
+
+
 def _ocean_for(deployment_dir: Path, mission: str, ocean: OceanReader | None) -> OceanReader:
     if ocean is not None:
         return ocean
@@ -135,19 +139,19 @@ def _flags(columns: dict[str, np.ndarray]) -> np.ndarray:
     return out
 
 
-def _aimable(seg: pd.DataFrame, speed_mps: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Per segment: L known (with its time), W known, W within MAX_FLIGHT_S at ``speed_mps``."""
+def _aimable(seg: pd.DataFrame, speed_mps: np.ndarray, params: ReplayParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per segment: L known (with its time), W known, W within ``max_dive_s`` at ``speed_mps``."""
     t0 = seg["start_time_utc"].to_numpy("datetime64[ns]")
     have_l = np.isfinite(seg["start_lat_deg"].to_numpy(float)) & np.isfinite(seg["start_lon_deg"].to_numpy(float))
     have_w = np.isfinite(seg["wpt_lat_deg"].to_numpy(float)) & np.isfinite(seg["wpt_lon_deg"].to_numpy(float))
-    reach = np.abs(seg["range_wpt_m"].to_numpy(float)) <= MAX_FLIGHT_S * speed_mps
+    reach = np.abs(seg["range_wpt_m"].to_numpy(float)) <= params.max_dive_s * speed_mps
     return have_l & ~np.isnat(t0), have_w, reach
 
 
 def replay_segments(seg: pd.DataFrame, ocean: OceanReader | None, params: ReplayParams,
-                    mission_files: bool | None = None, steering: pd.DataFrame | None = None
-                    ) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """Replay the segments of one mission.
+                    mission_files: bool | None = None, steering: pd.DataFrame | None = None,
+                    forecasts: pd.DataFrame | None = None) -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFrame]:
+    """Replay the segments of one mission with every registered aiming method.
 
     Parameters
     ----------
@@ -161,11 +165,13 @@ def replay_segments(seg: pd.DataFrame, ocean: OceanReader | None, params: Replay
         segments whose own switch was not logged.
     steering : pandas.DataFrame or None
         The mission's STEERING rows (underwater c_heading records), for the heading residuals.
+    forecasts : pandas.DataFrame or None
+        The mission's FORECASTS rows (tidal, fleet), from the forecast stage.
 
     Returns
     -------
-    (replay, tracks) : tuple of pandas.DataFrame
-        Rows of schemas REPLAY and TRACKS.
+    (replay, tracks, aims) : tuple of pandas.DataFrame
+        Rows of schemas REPLAY, TRACKS and AIMS.
     """
     n = len(seg)
     speed, pitch, depth = _flight_settings(seg, params)
@@ -174,36 +180,36 @@ def replay_segments(seg: pd.DataFrame, ocean: OceanReader | None, params: Replay
     fa, fo = seg["end_lat_deg"].to_numpy(float), seg["end_lon_deg"].to_numpy(float)
     vx, vy = seg["water_vx_mps"].to_numpy(float), seg["water_vy_mps"].to_numpy(float)
     t0 = seg["start_time_utc"].to_numpy("datetime64[ns]")
-    have_l, have_w, reach = _aimable(seg, speed)
+    have_l, have_w, reach = _aimable(seg, speed, params)
     have_f = np.isfinite(fa) & np.isfinite(fo)
     use = have_l & have_w & reach
-
-    gl_lat, gl_lon = np.full(n, np.nan), np.full(n, np.nan)
     correction, correction_src = resolve_correction(seg, params, mission_files)
     u_onboard = onboard_speed(seg, params)
-    gl_lat[use], gl_lon[use] = aim_glider(la[use], lo[use], wa[use], wo[use], vx[use], vy[use],
-                                          speed_mps=u_onboard[use], form=params.onboard_form,
-                                          correction=correction[use])
-    aim = aim_ocean(np.where(use, la, np.nan), lo, wa, wo, t0, ocean, params, depth, speed_mps=speed,
-                    pitch_deg=pitch)
+    ctx = AimContext(seg.reset_index(drop=True), use, params, ocean,
+                     forecasts if forecasts is not None else empty_frame(FORECASTS), u_onboard, correction, speed,
+                     pitch, depth)
+    aims = aim_all(ctx)
+    gl, oc = aims["glider"], aims["ocean"]
     nan = np.full(n, np.nan)
     r_g, b_g, r_o, b_o, b_w = nan.copy(), nan.copy(), nan.copy(), nan.copy(), nan.copy()
-    r_g[use], b_g[use] = geo.inverse(la[use], lo[use], gl_lat[use], gl_lon[use])
-    r_o[use], b_o[use] = geo.inverse(la[use], lo[use], aim.lat_deg[use], aim.lon_deg[use])
+    r_g[use], b_g[use] = geo.inverse(la[use], lo[use], gl.lat_deg[use], gl.lon_deg[use])
+    r_o[use], b_o[use] = geo.inverse(la[use], lo[use], oc.lat_deg[use], oc.lon_deg[use])
     b_w[use] = geo.inverse(la[use], lo[use], wa[use], wo[use])[1]
-    actual = nan.copy()
+    actual, ocean_miss = nan.copy(), nan.copy()
     both = have_w & have_f
     actual[both] = geo.inverse(fa[both], fo[both], wa[both], wo[both])[0]
+    flown = use & np.isfinite(oc.pred_lat_deg)
+    ocean_miss[flown] = geo.inverse(oc.pred_lat_deg[flown], oc.pred_lon_deg[flown], wa[flown], wo[flown])[0]
 
     # predicted surfacing towards A_glider, and the A_ocean track, in one flight
-    fg = np.nonzero(use & np.isfinite(gl_lat))[0]
-    fo_idx = np.nonzero(use & np.isfinite(aim.lat_deg))[0]
+    fg = np.nonzero(use & np.isfinite(gl.lat_deg))[0]
+    fo_idx = np.nonzero(use & np.isfinite(oc.lat_deg))[0]
     both_idx = np.concatenate([fg, fo_idx])
     pg_lat, pg_lon, pg_miss = nan.copy(), nan.copy(), nan.copy()
-    pg_outside = np.zeros(n, dtype=bool)
+    pg_outside, inside = np.zeros(n, dtype=bool), np.ones(n, dtype=bool)
     tracks = empty_frame(TRACKS)
     if both_idx.size:
-        dur = np.concatenate([flight_time_s(r_g[fg], params, depth[fg], pitch[fg], speed[fg]), aim.flight_time_s[fo_idx]])
+        dur = np.concatenate([flight_time_s(r_g[fg], params, depth[fg], pitch[fg], speed[fg]), oc.flight_time_s[fo_idx]])
         flight = fly(la[both_idx], lo[both_idx], np.concatenate([b_g[fg], b_o[fo_idx]]), dur, t0[both_idx], ocean,
                      speed_mps=speed[both_idx], pitch_deg=pitch[both_idx], max_depth_m=depth[both_idx],
                      time_step_s=params.time_step_s, track=True)
@@ -211,21 +217,22 @@ def replay_segments(seg: pd.DataFrame, ocean: OceanReader | None, params: Replay
         pg_lat[fg], pg_lon[fg] = flight.end_lat_deg[:m], flight.end_lon_deg[:m]
         pg_miss[fg] = geo.inverse(pg_lat[fg], pg_lon[fg], wa[fg], wo[fg])[0]
         pg_outside[fg] = ~flight.inside[:m]
+        inside[fo_idx] = flight.inside[m:]
         if fo_idx.size:
             tracks = _tracks(seg.iloc[fo_idx], flight, m, params.time_step_s)
 
-    steer = segment_residuals(steering, seg["segment_id"].to_numpy()) if steering is not None else \
-        segment_residuals(empty_frame(STEERING), seg["segment_id"].to_numpy())
+    steer = segment_residuals(steering if steering is not None else empty_frame(STEERING), seg["segment_id"].to_numpy())
+    dive = seg["is_dive"].to_numpy(bool)
     out = seg[SEGMENTS.names].copy()
     extra = {
-        "aim_glider_lat_deg": gl_lat, "aim_glider_lon_deg": gl_lon,
-        "aim_ocean_lat_deg": aim.lat_deg, "aim_ocean_lon_deg": aim.lon_deg,
+        "aim_glider_lat_deg": gl.lat_deg, "aim_glider_lon_deg": gl.lon_deg,
+        "aim_ocean_lat_deg": oc.lat_deg, "aim_ocean_lon_deg": oc.lon_deg,
         "range_glider_m": r_g, "bearing_glider_deg": b_g, "range_ocean_m": r_o, "bearing_ocean_deg": b_o,
         "bearing_wpt_deg": b_w,
         "pred_glider_lat_deg": pg_lat, "pred_glider_lon_deg": pg_lon,
-        "pred_ocean_lat_deg": aim.pred_lat_deg, "pred_ocean_lon_deg": aim.pred_lon_deg,
-        "pred_glider_miss_m": pg_miss, "ocean_miss_m": aim.miss_m,
-        "ocean_iterations": aim.iterations.astype(np.int32), "flight_time_ocean_s": aim.flight_time_s,
+        "pred_ocean_lat_deg": np.where(use, oc.pred_lat_deg, np.nan), "pred_ocean_lon_deg": np.where(use, oc.pred_lon_deg, np.nan),
+        "pred_glider_miss_m": pg_miss, "ocean_miss_m": ocean_miss,
+        "ocean_iterations": oc.flights.astype(np.int32), "flight_time_ocean_s": oc.flight_time_s,
         "actual_error_m": actual,
         **steer,
         "heading_offset_deg": geo.wrap180(b_g - steer.pop("start_c_heading_deg")),
@@ -233,24 +240,26 @@ def replay_segments(seg: pd.DataFrame, ocean: OceanReader | None, params: Replay
         "current_correction": correction, "current_correction_source": correction_src,
         "onboard_speed_mps": u_onboard,
         **ukf_ellipses(r_o, b_o, depth, pitch, speed, params, prefix="ukf"),
-        **dr_check(seg, u_onboard, depth, pitch, params),
+        **dr_check(seg, u_onboard, speed, depth, pitch, params),
         "ocean_source": np.full(n, "" if ocean is None else str(getattr(ocean, "name", type(ocean).__name__)),
                                 dtype=object),
         "ocean_synthetic": np.full(n, bool(getattr(ocean, "synthetic", False))),
         "flags": _flags({
-            "not_a_dive": ~seg["is_dive"].to_numpy(bool), "no_c_heading": seg["is_dive"].to_numpy(bool) & (steer["heading_residual_n"] == 0),
+            "not_a_dive": ~dive, "no_c_heading": dive & (steer["heading_residual_n"] == 0),
             "no_waypoint": ~have_w, "no_start_fix": ~have_l, "no_end_fix": ~have_f,
             "wpt_out_of_reach": have_l & have_w & ~reach,
             "no_current_estimate": correction & ~(np.isfinite(vx) & np.isfinite(vy)),
-            "no_onboard_solution": use & ~np.isfinite(gl_lat),
-            "not_converged": use & ~aim.converged, "outside_ocean": use & ~aim.inside,
+            "no_onboard_solution": use & ~np.isfinite(gl.lat_deg),
+            "no_solution": use & (oc.status == "no_solution"),
+            "aim_beyond_max_dive": use & (oc.status == "aim_beyond_max_dive"),
+            "not_converged": use & (oc.status == "not_converged"), "outside_ocean": use & ~inside,
             "pred_glider_outside_ocean": pg_outside,
         }) if n else np.zeros(0, dtype=object),
     }
     for name, values in extra.items():
         out[name] = values
     out["ukf_bearing_error_deg"] = np.degrees(np.arctan2(out["ukf_semi_major_m"], r_o))
-    return out[REPLAY.names].reset_index(drop=True), tracks
+    return out[REPLAY.names].reset_index(drop=True), tracks, aims_table(ctx, aims)
 
 
 def _tracks(seg: pd.DataFrame, flight, m: int, time_step_s: float) -> pd.DataFrame:
@@ -308,20 +317,21 @@ def replay(deployment_dir: Path, params: ReplayParams = ReplayParams(), missions
             raise ReplayError(f"{deployment_dir / 'missions' / mission / SEGMENTS.path}: missing columns {missing}; "
                               "re-run the ingest stage")
         seg = seg.sort_values("segment_id")
-        steer_path = deployment_dir / "missions" / mission / STEERING.path
-        steering = read_table(steer_path) if steer_path.is_file() else None
-        have_l, have_w, reach = _aimable(seg, _flight_settings(seg, params)[0])
+        steering, forecasts = (_optional(p) for p in (deployment_dir / "missions" / mission / STEERING.path,
+                                                       deployment_dir / "forecasts" / f"{mission}.parquet"))
+        have_l, have_w, reach = _aimable(seg, _flight_settings(seg, params)[0], params)
         if not (have_l & have_w & reach).any():  # nothing to aim at: rows (all flagged), no ocean needed
-            rows, tracks = replay_segments(seg, None, params, mission_files, steering)
+            rows, tracks, aims = replay_segments(seg, None, params, mission_files, steering, forecasts)
         else:
             reader = _ocean_for(deployment_dir, mission, ocean)
             try:
-                rows, tracks = replay_segments(seg, reader, params, mission_files, steering)
+                rows, tracks, aims = replay_segments(seg, reader, params, mission_files, steering, forecasts)
             finally:
                 if ocean is None and hasattr(reader, "close"):
                     reader.close()
         out_dir = deployment_dir / "replay"
         written.append(write_table(rows, out_dir / f"{mission}.parquet", REPLAY.schema))
         written.append(write_table(tracks, out_dir / f"{mission}.tracks.parquet", TRACKS.schema))
+        written.append(write_table(aims, deployment_dir / "aims" / f"{mission}.parquet", AIMS.schema))
         log.info("replay %s: %d segments, %d flagged", mission, len(rows), int((problem_flags(rows["flags"]) != "").sum()))
     return written

@@ -50,7 +50,9 @@ def report(deployment_dir: Path, noise: UkfNoise = UkfNoise()) -> list[Path]:
     sources = ", ".join(sorted({f"{s}{' (synthetic)' if syn else ''}" for s, syn in
                                 zip(replay_df["ocean_source"], replay_df["ocean_synthetic"]) if s})) or "none"
     out_dir = deployment_dir / "reports"
-    paths = write_tables(tables(replay_df), out_dir, sources, replay_df)
+    aim_files = sorted((deployment_dir / "aims").glob("*.parquet"))
+    aims = pd.concat([read_table(p) for p in aim_files], ignore_index=True) if aim_files else None
+    paths = write_tables(tables(replay_df, aims), out_dir, sources, replay_df)
     paths += figures(replay_df, tracks, out_dir / "figures")
     paths += list(ukf_figures(out_dir / "figures", noise))
     return paths

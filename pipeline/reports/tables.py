@@ -15,6 +15,8 @@ from pipeline import geo
 from pipeline.io import atomic_path
 from pipeline.reports.firmware import dr_error_rows, firmware_rows
 from pipeline.reports.firmware import markdown as firmware_markdown
+from pipeline.reports.methods import markdown as methods_markdown
+from pipeline.reports.methods import method_rows, scored
 from pipeline.schema import REPORT_TABLES
 
 #: table -> (X, Y, title): X and Y name the replay columns range_<x>_m / bearing_<x>_deg
@@ -129,13 +131,15 @@ def _scope_rows(scope: str, df: pd.DataFrame) -> list[dict]:
     return rows + firmware_rows(scope, df) + dr_error_rows(scope, df)
 
 
-def tables(replay_df: pd.DataFrame) -> pd.DataFrame:
+def tables(replay_df: pd.DataFrame, aims: pd.DataFrame | None = None) -> pd.DataFrame:
     """Statistics of Tables 1-3 and the surfacing error, per mission and for the deployment.
 
     Parameters
     ----------
     replay_df : pandas.DataFrame
         Rows of schema REPLAY (one or more missions).
+    aims : pandas.DataFrame, optional
+        Rows of schema AIMS, for table ``methods`` (:mod:`pipeline.reports.methods`).
 
     Returns
     -------
@@ -146,9 +150,13 @@ def tables(replay_df: pd.DataFrame) -> pd.DataFrame:
         ``range_m`` (m; m per km for *_per_km; a count for n / excluded_*; NaN for the heading
         offset), ``bearing_deg`` (deg; a count for n / excluded_*; NaN for the surfacing error).
     """
-    rows = _scope_rows("deployment", replay_df)
+    miss = scored(aims, replay_df) if aims is not None else pd.DataFrame()
+    rows = _scope_rows("deployment", replay_df) + method_rows("deployment", miss)
     for mission, df in replay_df.groupby("mission", sort=True):
         rows += _scope_rows(str(mission), df)
+        if len(miss):
+            rows += method_rows(str(mission), miss.xs(mission, level="mission", drop_level=False)
+                                if mission in miss.index.get_level_values("mission") else miss.iloc[:0])
     return pd.DataFrame(rows, columns=COLUMNS)
 
 
@@ -206,6 +214,7 @@ def to_markdown(stats: pd.DataFrame, sources: str, replay_df: pd.DataFrame | Non
                 "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
         out += ["| " + " | ".join(r) + " |" for r in body]
         out += [""] + _by_reason(stats, scope)
+        out += methods_markdown(stats, scope)
         if replay_df is not None:
             out += firmware_markdown(stats, replay_df, scope)
     return "\n".join(out)

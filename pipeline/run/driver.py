@@ -2,7 +2,7 @@
 stale according to the manifest (:mod:`pipeline.run.manifest`).
 
 Order per deployment (under its lock): [simulate, when the descriptor generates its archive] ->
-ingest (per mission) -> aggregate -> fetch -> replay (per mission) -> report -> export -> verify -> og1
+ingest (per mission) -> aggregate -> forecast -> fetch -> replay (per mission) -> report -> export -> verify -> og1
 (per mission). Mission stages go to the executor; each result is written to the manifest as it
 arrives, so an interrupted run keeps what finished. A mission that fails is reported with its
 reason and its later stages are skipped; the other missions and deployments go on.
@@ -197,6 +197,7 @@ class _DeploymentRun:
         self.deployment_stage("ingest", self.shared)  # a failure here is reported; the missions go on
         if not self.deployment_stage("aggregate"):
             return
+        self.deployment_stage("forecast")  # a failure is reported; replay then aims without these forecasts
         ready = [m for m in ingested if stages.has_segments(self.dep, m)]
         for m in sorted(set(ingested) - set(ready)):
             log.warning("%s %s: no segments; fetch, replay and export skipped", self.dep.name, m)

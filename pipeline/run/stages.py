@@ -25,7 +25,7 @@ from pipeline.schema import NAVIGATION, REJECTS, SEGMENTS, SENSORS, SETTINGS, ST
 #: Stages per mission: ingest, fetch, replay, export, verify. Deployment-level stages run in the
 #: driver: ``simulate`` first, ``ingest`` of the mission files (.ma/.mi -> waypoints, settings)
 #: and of the files of no mission (``UNASSIGNED``) after the missions' ingest, then
-#: ``aggregate``; ``report`` after replay; ``og1`` (the OG1 / IOOS DAC NetCDF per glider) after export.
+#: ``aggregate`` and ``forecast`` (tidal / fleet forecasts, per mission file); ``report`` after replay; ``og1`` (the OG1 / IOOS DAC NetCDF per glider) after export.
 DEPLOYMENT_TABLES = (SURFACINGS, SEGMENTS, REJECTS, SENSORS, WAYPOINTS, SETTINGS)
 
 
@@ -69,7 +69,7 @@ def _call(stage: str, dep: Deployment, mission: str, sources: tuple[Path, ...]) 
     if stage == "fetch":
         from pipeline.ocean import fetch
 
-        fetch(d, dep.ocean, dep.ocean_cache, missions=[mission])
+        fetch(d, dep.ocean, dep.ocean_cache, missions=[mission], params=dep.replay)
         return {}
     if stage == "replay":
         from pipeline.replay import replay
@@ -125,6 +125,8 @@ def inputs(stage: str, dep: Deployment, mission: str | None, sources: tuple[Path
         return list(sources)
     if stage == "aggregate":
         return _files(d / "missions", "*.parquet")
+    if stage == "forecast":
+        return [d / SEGMENTS.path]
     if stage == "fetch":
         files = [m / SEGMENTS.path]
         if dep.ocean.location == "file":
@@ -136,9 +138,9 @@ def inputs(stage: str, dep: Deployment, mission: str | None, sources: tuple[Path
         return files
     if stage == "replay":
         return [m / SEGMENTS.path, m / SURFACINGS.path, m / STEERING.path, d / SETTINGS.path,
-                d / "ocean" / f"{mission}.json"]
+                d / "ocean" / f"{mission}.json", d / "forecasts" / f"{mission}.parquet"]
     if stage == "report":
-        return _files(d / "replay", "*.parquet")
+        return _files(d / "replay", "*.parquet") + _files(d / "aims", "*.parquet")
     if stage == "og1":
         return [d / SURFACINGS.path] + _files(d / "missions", NAVIGATION.path) + _files(d / "replay", "*.parquet")
     if stage == "export":  # it also reads the mission's rows of the deployment's surfacings table
@@ -154,9 +156,10 @@ def params(stage: str, dep: Deployment) -> dict[str, Any]:
         return {"scenario": dep.simulate.scenario, "seed": dep.simulate.seed}
     if stage in ("ingest", "aggregate"):
         return {"deployment": dep.name, "cache_dirs": [str(c) for c in dep.cache_dirs]}
-    if stage == "fetch":
-        return {"ocean": dep.ocean.to_dict(), "cache": str(dep.ocean_cache)}
-    if stage == "replay":
+    if stage == "fetch":  # the subset holds the replay's flights (max_dive_s at speed_mps)
+        return {"ocean": dep.ocean.to_dict(), "cache": str(dep.ocean_cache),
+                "flights": {"max_dive_s": dep.replay.max_dive_s, "speed_mps": dep.replay.speed_mps}}
+    if stage in ("replay", "forecast"):
         return {"replay": dep.replay.to_dict()}
     if stage == "report":  # the UKF figures
         return {"ukf": dep.replay.to_dict()["ukf"]}
@@ -174,6 +177,8 @@ def outputs(stage: str, dep: Deployment, mission: str | None) -> list[Path]:
         return _files(d / "missions" / mission)
     if stage == "aggregate":
         return [d / t.path for t in DEPLOYMENT_TABLES if (d / t.path).is_file()]
+    if stage == "forecast":
+        return _files(d / "forecasts", "*.parquet")
     if stage == "fetch":  # the record and the cached subset it points to
         record = d / "ocean" / f"{mission}.json"
         if not record.is_file():
@@ -181,8 +186,8 @@ def outputs(stage: str, dep: Deployment, mission: str | None) -> list[Path]:
         cached = read_json(record).get("cache_file")
         return [record] + ([Path(cached)] if cached and Path(cached).is_file() else [])
     if stage == "replay":
-        return [p for p in (d / "replay" / f"{mission}.parquet", d / "replay" / f"{mission}.tracks.parquet")
-                if p.is_file()]
+        return [p for p in (d / "replay" / f"{mission}.parquet", d / "replay" / f"{mission}.tracks.parquet",
+                            d / "aims" / f"{mission}.parquet") if p.is_file()]
     if stage == "report":
         return _files(d / "reports")
     if stage == "og1":
@@ -213,6 +218,10 @@ def run_deployment_stage(stage: str, dep: Deployment, sources: tuple[Path, ...] 
         from pipeline.ingest import aggregate
 
         aggregate(d)
+    elif stage == "forecast":
+        from pipeline.aiming.stage import forecast
+
+        forecast(d, dep.replay)
     elif stage == "report":
         from pipeline.reports import report
 

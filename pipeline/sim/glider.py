@@ -10,13 +10,13 @@ over surfacings, never over time samples):
    (the dead-reckoned aim point A_{i-1}) and T_{i-1} its time underwater: it lumps the
    dead-reckoning error into the current, the paper's point (v_0 = 0, no estimate yet);
 3. it aims from L_i at the next waypoint W_i: on board A = W - v T
-   (:func:`pipeline.replay.aiming.aim_glider`) or with the ocean model
-   (:func:`pipeline.replay.aiming.aim_ocean`, from the fix time);
+   (:func:`pipeline.glider.onboard.aim_glider`) or with the ocean model
+   (:func:`pipeline.glider.solver.solve_aim`, from the fix time);
 4. it drifts for ``surface_time_s`` more and dives on the bearing L -> A for T = |A - L| / U
    (its dead reckoning ends at A; at most ``max_dive_s``, after which it surfaces short of A and
    keeps the waypoint, like the Slocum's no-comms surfacing) while it truly flies through the water with the heading and
    speed that include its dead-reckoning error (:mod:`pipeline.sim.noise`), from its true
-   drifted position, through the truth field (:func:`pipeline.replay.flight.fly`).
+   drifted position, through the truth field (:func:`pipeline.glider.flight.fly`).
 """
 
 from __future__ import annotations
@@ -30,8 +30,9 @@ from pipeline import geo
 from pipeline.config import ReplayParams, UkfNoise
 from pipeline.errors import ConfigError
 from pipeline.ocean.base import OceanReader
-from pipeline.replay.aiming import aim_glider, aim_ocean
-from pipeline.replay.flight import fly
+from pipeline.glider.flight import fly
+from pipeline.glider.onboard import aim_glider
+from pipeline.glider.solver import solve_aim
 from pipeline.sim.noise import WAYPOINT_DECIMALS, dr_error_enu_m, dr_error_sigma_m, gps_fix, quantize_deg
 from pipeline.sim.scenario import GliderSettings, MissionSpec, Scenario
 from pipeline.types import AimMethod
@@ -162,10 +163,14 @@ def fly_missions(runs: list[Run], truth: OceanReader, model: OceanReader, seed: 
         oc = ocean_aim[act]
         if oc.any():
             k = act[oc]
-            res = aim_ocean(l_lat[oc], l_lon[oc], w[oc, 0], w[oc, 1], t_l[oc], model,
-                            ReplayParams(time_step_s=step_s), depth[k], speed_mps=speed[k], pitch_deg=pitch[k])
+            res = solve_aim(l_lat[oc], l_lon[oc], w[oc, 0], w[oc, 1], t_l[oc], model, speed_mps=speed[k],
+                            pitch_deg=pitch[k], max_depth_m=depth[k], time_step_s=step_s,
+                            tolerance_m=ReplayParams().tolerance_m, max_flights=ReplayParams().max_iterations,
+                            max_dive_s=float(max_dive[k].max()))
             ao_lat[oc], ao_lon[oc] = res.lat_deg, res.lon_deg
-        a_lat, a_lon = np.where(oc, ao_lat, ag_lat), np.where(oc, ao_lon, ag_lon)
+        # where the model gives no aim (no solution, too long a flight) the glider aims on board
+        use_ocean = oc & np.isfinite(ao_lat)
+        a_lat, a_lon = np.where(use_ocean, ao_lat, ag_lat), np.where(use_ocean, ao_lon, ag_lon)
         rng_m, heading = geo.inverse(l_lat, l_lon, a_lat, a_lon)
         t_dive = np.minimum(rng_m / speed[act], max_dive[act])
         reach = rng_m / speed[act] <= max_dive[act]

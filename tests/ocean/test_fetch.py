@@ -12,9 +12,10 @@ import pytest
 import xarray as xr
 
 from pipeline import io
-from pipeline.config import OceanSourceSpec
+from pipeline.config import OceanSourceSpec, ReplayParams
 from pipeline.errors import FetchError, NotCoveredError, OutsideTemporalCoverageError
 from pipeline.ocean import fetch, open_fetched, open_reader, source
+from pipeline.ocean.fetch import MAX_PAD_M
 from pipeline.ocean.base import OK
 from pipeline.schema import SEGMENTS
 from tests.conftest import ROMS
@@ -71,7 +72,8 @@ def _track(water, n=500):
 
 def test_fetch_from_file_caches_subset_and_records_coverage(deployment, tmp_path, water):
     spec = OceanSourceSpec(name="txla", location="file", path=str(TXLA))
-    res = fetch(deployment, spec, tmp_path / "cache")
+    params = ReplayParams(max_dive_s=3 * 3600.0)  # flights of up to 3 h: a box padded by ~7.6 km
+    res = fetch(deployment, spec, tmp_path / "cache", params=params)
     mission = "g-2009-323-0-0"
     assert len(res.fetched) == 1 and not res.reused
     rec = io.read_json(res.records[mission])
@@ -88,7 +90,8 @@ def test_fetch_from_file_caches_subset_and_records_coverage(deployment, tmp_path
     assert np.all(got.reason == OK)
     np.testing.assert_allclose(got.u_east_mps, want.u_east_mps, atol=1e-6)
     np.testing.assert_allclose(got.v_north_mps, want.v_north_mps, atol=1e-6)
-    again = fetch(deployment, spec, tmp_path / "cache")
+    assert rec["window"]["pad_deg"] > 0 and "max_dive_s = 10800 s" in rec["window"]["why"]
+    again = fetch(deployment, spec, tmp_path / "cache", params=params)
     assert not again.fetched and again.reused == res.fetched
 
 
@@ -160,7 +163,8 @@ def test_a_bogus_far_waypoint_stays_out_of_the_synthetic_box(tmp_path, water):
     res = fetch(dep, spec, tmp_path / "cache")
     assert not res.not_covered
     cov = open_fetched(dep, "m4").coverage()
-    assert cov.lat_max_deg - cov.lat_min_deg < 1.0 and cov.lon_max_deg - cov.lon_min_deg < 1.0
+    room = 1.0 + 2 * MAX_PAD_M / 111_000.0  # the segments, the margin, and room for the replayed flights
+    assert cov.lat_max_deg - cov.lat_min_deg < room and cov.lon_max_deg - cov.lon_min_deg < room / np.cos(np.radians(29))
 
 
 def test_mission_without_any_covered_segment(tmp_path):
@@ -193,7 +197,8 @@ def test_template_and_glob_sources_of_hourly_files(tmp_path):
     io.write_table(_segments("m", [(T0, 1.0, (28.9, -89.2), (28.92, -89.18))]), dep / "missions" / "m" / "segments.parquet",
                    SEGMENTS.schema)
     tmpl = OceanSourceSpec(name="tmpl", location="template", path=str(files / "scb_fcst_{time:%Y%m%d%H}.nc"))
-    res = fetch(dep, tmpl, tmp_path / "cache")
+    one_hour = ReplayParams(max_dive_s=3600.0)  # flights no longer than the 1 h dive: the dive's own window
+    res = fetch(dep, tmpl, tmp_path / "cache", params=one_hour)
     rec = io.read_json(res.records["m"])
     # 12:30-13:30: one snapshot before the start through one after the end (template step 1 h)
     assert rec["time_coverage"] == ["2009-11-19T12:00:00.000000000", "2009-11-19T14:00:00.000000000"]
@@ -207,7 +212,7 @@ def test_template_and_glob_sources_of_hourly_files(tmp_path):
     assert globbed.times.size == 9 and globbed.synthetic  # repeated snapshots dropped
     assert np.all(np.diff(globbed.times) == np.timedelta64(1, "h"))
     # a glob's fetch opens only the files that hold 12:00 through 14:00
-    rec = io.read_json(fetch(dep, glob_spec, tmp_path / "cache").records["m"])
+    rec = io.read_json(fetch(dep, glob_spec, tmp_path / "cache", params=one_hour).records["m"])
     assert [p[-13:-3] for p in rec["paths"]] == ["2009111911", "2009111912", "2009111913", "2009111914"]
     assert rec["time_coverage"] == ["2009-11-19T12:00:00.000000000", "2009-11-19T14:00:00.000000000"]
     assert open_fetched(dep, "m").sample(t, 28.91, -89.19, 10.0).u_east_mps == pytest.approx(want.u_east_mps, abs=1e-3)
@@ -226,6 +231,10 @@ def test_source_descriptor_from_the_catalog():
     assert spec_from_argument(str(root / "catalog" / "ocean" / "synthetic-coastal.toml")).synthetic["field"] == "coastal"
 
 
+#: replayed flights no longer than these tests' 2 h dives: the subsets cover the dives alone
+DIVE_ONLY = ReplayParams(max_dive_s=7200.0)
+
+
 def test_depth_level_product_subset_box_and_depths(tmp_path):
     lat, lon = np.linspace(33.0, 34.0, 21), np.linspace(240.0, 242.0, 41)  # 0-360 longitudes
     depths = np.array([0.0, 10.0, 25.0, 50.0, 100.0, 200.0])
@@ -241,7 +250,7 @@ def test_depth_level_product_subset_box_and_depths(tmp_path):
     seg["max_depth_m"] = 30.0
     io.write_table(seg, dep / "missions" / "m" / "segments.parquet", SEGMENTS.schema)
     res = fetch(dep, OceanSourceSpec(name="dl", location="file", path=str(path), kind="depth_level",
-                                     margin_deg=0.05), tmp_path / "cache")
+                                     margin_deg=0.05), tmp_path / "cache", params=DIVE_ONLY)
     with xr.open_dataset(res.fetched[0]) as sub:
         assert list(sub.depth.values) == [0.0, 10.0, 25.0, 50.0]  # to the first level below the dive
         assert sub.sizes["time"] == 2 and 4 <= sub.sizes["lon"] <= 12 and 4 <= sub.sizes["lat"] <= 12
@@ -339,7 +348,8 @@ def test_txla_subset_over_the_slope_samples_as_the_source(tmp_path):
     seg = _segments("m", [(t, 2.0, (lat, lon), (lat + 0.01, lon + 0.01))])
     seg["max_depth_m"] = 100.0
     io.write_table(seg, dep / "missions" / "m" / "segments.parquet", SEGMENTS.schema)
-    res = fetch(dep, OceanSourceSpec(name="txla", location="file", path=str(full), margin_deg=0.02), tmp_path / "cache")
+    res = fetch(dep, OceanSourceSpec(name="txla", location="file", path=str(full), margin_deg=0.02), tmp_path / "cache",
+                params=DIVE_ONLY)
     rec = io.read_json(res.records["m"])
     assert 10 <= rec["levels_cut"] <= 25
     subset = open_fetched(dep, "m")

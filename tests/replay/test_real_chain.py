@@ -16,7 +16,7 @@ from pipeline.ingest import ingest
 from pipeline.io import read_table
 from pipeline.ocean.fetch import fetch
 from pipeline.replay import replay
-from pipeline.replay.stage import MAX_FLIGHT_S, problem_flags
+from pipeline.replay.stage import problem_flags
 from pipeline.reports import report
 
 GUTILS = ("modena-20160909T1758", "ramses-20160909T2028", "salacia-20160919T2028", "ramses-20170516T1345",
@@ -31,7 +31,7 @@ def _chain(shared_data: Path, name: str, out: Path, params: ReplayParams) -> tup
     seg = read_table(dep / "segments.parquet")
     # the ocean is fetched for the missions with a segment to aim at; the others (no waypoint,
     # or a bogus one such as modena-2016-252-5's (0, 0)) are replayed without one
-    aimable = seg["wpt_lat_deg"].notna() & (seg["range_wpt_m"] <= MAX_FLIGHT_S * params.speed_mps)
+    aimable = seg["wpt_lat_deg"].notna() & (seg["range_wpt_m"] <= params.max_dive_s * params.speed_mps)
     fetch(dep, SPEC, out / "_cache", missions=sorted(seg.loc[aimable, "mission"].unique()))
     replay(dep, params)
     report(dep)

@@ -12,7 +12,7 @@ from pipeline.errors import ReplayError
 from pipeline.io import read_table, write_table
 from pipeline.ocean.zoo import UniformCurrent
 from pipeline.replay import replay
-from pipeline.replay.aiming import aim_glider
+from pipeline.glider.onboard import aim_glider
 from pipeline.replay.stage import problem_flags
 from pipeline.schema import REPLAY, SETTINGS, STEERING, TRACKS
 
@@ -21,8 +21,9 @@ OCEAN = UniformCurrent(name="uniform-test", u_east_mps=0.05, v_north_mps=-0.03)
 
 def test_replay_writes_every_segment(deployment):
     paths = replay(deployment, ocean=OCEAN)
-    assert sorted(p.name for p in paths) == sorted(
-        ["g-2016-253-0.parquet", "g-2016-253-0.tracks.parquet", "g-2016-260-1.parquet", "g-2016-260-1.tracks.parquet"])
+    assert sorted(str(p.relative_to(deployment)) for p in paths) == sorted(
+        [f"{d}/{m}{x}" for m in ("g-2016-253-0", "g-2016-260-1")
+         for d, x in (("replay", ".parquet"), ("replay", ".tracks.parquet"), ("aims", ".parquet"))])
     seg = read_table(deployment / "missions" / "g-2016-253-0" / "segments.parquet")
     rows = read_table(deployment / "replay" / "g-2016-253-0.parquet")
     assert list(rows.columns) == REPLAY.names and len(rows) == len(seg)

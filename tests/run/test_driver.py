@@ -161,9 +161,9 @@ def test_first_run_did_every_stage(base):
         assert all(e["status"] == "ok" for e in man["missions"][m].values())
         rep = man["missions"][m]["replay"]
         assert rep["params"]["replay"]["pitch_deg"] == 26.0 and len(rep["code"]) == 64
-        assert set(rep["outputs"]) == {f"replay/{m}.parquet", f"replay/{m}.tracks.parquet"}
+        assert set(rep["outputs"]) == {f"replay/{m}.parquet", f"replay/{m}.tracks.parquet", f"aims/{m}.parquet"}
         assert man["missions"][m]["export"]["tools"]["rerun-sdk"] == "0.41.0"
-    assert {"simulate", "ingest", "aggregate", "report"} <= set(man["deployment_stages"])
+    assert {"simulate", "ingest", "aggregate", "forecast", "report"} <= set(man["deployment_stages"])
     assert pq.read_metadata(clean(base) / "segments.parquet").num_rows == 12
 
 

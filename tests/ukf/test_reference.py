@@ -10,7 +10,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from pipeline.config import UkfNoise
-from pipeline.replay.flight import sawtooth_depth_m
+from pipeline.glider.flight import sawtooth_depth_m
 from pipeline.replay.ukf import fast, model, reference
 
 

@@ -10,7 +10,7 @@ from pipeline import geo
 from pipeline.errors import ReplayError
 from pipeline.ocean.base import OUTSIDE_SPACE, Sample
 from pipeline.ocean.zoo import RotatingEddy, ShearedCurrent, TidalEllipse, UniformCurrent
-from pipeline.replay.flight import fly, sawtooth_depth_m, whole_yo_duration_s, yo_period_s
+from pipeline.glider.flight import fly, sawtooth_depth_m, whole_yo_duration_s, yo_period_s
 
 U = 0.75 / 3.6
 T0 = np.datetime64("2016-09-09T18:00:00", "ns")

@@ -146,14 +146,16 @@ def _cumtrapz(v: np.ndarray, t: np.ndarray) -> np.ndarray:
 
 
 def _fly_enu(lat0, lon0, heading_deg, duration_s, start_ns, ocean, speed_mps, pitch_deg, max_depth_m,
-             time_step_s, drift_guess=None, max_passes=MAX_PASSES, track_tolerance_m=TRACK_TOLERANCE_M):
+             time_step_s, drift_guess=None, max_passes=MAX_PASSES, track_tolerance_m=TRACK_TOLERANCE_M, bias=None):
     """Core of :func:`fly` in the start point's local frame.
 
     Returns (east_m, north_m, depth_m, u, v, times_ns, grid, inside, converged, drift) with the
     (n, k) track arrays. ``drift_guess`` (drift_east_m, drift_north_m) of shape (n, k') warm-starts
     the relaxation (e.g. from the previous fixed-point iteration of the ocean aim); with a guess
     at most ``max_passes`` whole-track passes are made (no windows) and ``converged`` says
-    whether the last one moved the track by less than ``track_tolerance_m``.
+    whether the last one moved the track by less than ``track_tolerance_m``. ``bias``
+    (east_mps, north_mps) of shape (n,) is a constant current added to every sample of a row
+    (a forecast that is the model plus a bias).
     """
     grid = _grid(duration_s, time_step_s)
     n, k = grid.t_s.shape
@@ -184,8 +186,8 @@ def _fly_enu(lat0, lon0, heading_deg, duration_s, start_ns, ocean, speed_mps, pi
             lat, lon = geo.offset(lat0[r], lon0[r], east_w[r, c] + drift_e[r, c], north_w[r, c] + drift_n[r, c])
             s = ocean.sample(times[r, c], lat, lon, depth[r, c])
             good = np.asarray(s.ok, dtype=bool) & np.isfinite(s.u_east_mps) & np.isfinite(s.v_north_mps)
-            u[r, c] = np.where(good, s.u_east_mps, 0.0)
-            v[r, c] = np.where(good, s.v_north_mps, 0.0)
+            u[r, c] = np.where(good, s.u_east_mps, 0.0) + (bias[0][r] if bias is not None else 0.0)
+            v[r, c] = np.where(good, s.v_north_mps, 0.0) + (bias[1][r] if bias is not None else 0.0)
             ok[r, c] = good
             idx = np.nonzero(active)[0]
             t_w = grid.t_s[idx, j0:j1 + 1]

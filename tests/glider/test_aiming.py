@@ -1,4 +1,5 @@
-"""Aiming: analytic on-board forms, A_ocean = W - v T for uniform currents, flags."""
+"""Aiming: analytic on-board forms; the aim solver's A = W - v T for uniform currents, landing on
+W through eddies and generated ROMS files; flags."""
 
 from __future__ import annotations
 
@@ -9,8 +10,9 @@ from pipeline import geo
 from pipeline.config import ReplayParams
 from pipeline.errors import ReplayError
 from pipeline.ocean.zoo import RotatingEddy, UniformCurrent
-from pipeline.replay.aiming import aim_glider, aim_ocean
-from pipeline.replay.flight import fly
+from pipeline.glider.flight import fly
+from pipeline.glider.onboard import aim_glider
+from pipeline.glider.solver import solve_aim
 
 U = 0.75 / 3.6
 T0 = np.datetime64("2016-09-09T18:00:00", "ns")
@@ -23,6 +25,15 @@ def _wpts():
     return geo.offset(LATS, LONS, *OFFSETS)
 
 
+def aim_ocean(lat0, lon0, wlat, wlon, t0, field, params: ReplayParams):
+    """The solver with the replay's settings (the paper's speed, pitch and default depth)."""
+    n = np.size(lat0)
+    return solve_aim(lat0, lon0, wlat, wlon, np.broadcast_to(t0, (n,)), field, speed_mps=np.full(n, params.speed_mps),
+                     pitch_deg=np.full(n, params.pitch_deg), max_depth_m=np.full(n, params.default_max_depth_m),
+                     time_step_s=params.time_step_s, tolerance_m=params.tolerance_m, max_flights=params.max_iterations,
+                     max_dive_s=params.max_dive_s)
+
+
 def test_zero_current_aims_at_the_waypoint():
     wlat, wlon = _wpts()
     for form in ("firmware", "exact"):
@@ -30,7 +41,7 @@ def test_zero_current_aims_at_the_waypoint():
         assert geo.inverse(lat, lon, wlat, wlon)[0].max() < 1e-6
     aim = aim_ocean(LATS, LONS, wlat, wlon, T0, UniformCurrent(), ReplayParams())
     assert geo.inverse(aim.lat_deg, aim.lon_deg, wlat, wlon)[0].max() < 1e-6
-    assert aim.converged.all() and (aim.iterations == 1).all()
+    assert aim.converged.all() and (aim.flights == 1).all()
 
 
 def test_firmware_form_is_exact():
@@ -77,10 +88,9 @@ def test_uniform_current_gives_w_minus_vt(direction_deg):
     t = np.hypot(e, n) / U
     np.testing.assert_allclose(aim.flight_time_s, t, rtol=1e-9)
     assert np.hypot(e - (OFFSETS[0] - u * t), n - (OFFSETS[1] - v * t)).max() < 1.0
-    # the exact on-board form solves the same triangle; a miss below 1 m puts A within
-    # 1 m / (1 - |v| / U) of the exact solution (the fixed point contracts by |v| / U)
+    # the exact on-board form solves the same triangle
     glat, glon = aim_glider(LATS, LONS, wlat, wlon, u, v, speed_mps=U, form="exact")
-    assert geo.inverse(aim.lat_deg, aim.lon_deg, glat, glon)[0].max() < 1.0 / (1.0 - speed / U)
+    assert geo.inverse(aim.lat_deg, aim.lon_deg, glat, glon)[0].max() < 1.0
 
 
 def test_aim_lands_on_the_waypoint_through_an_eddy():
@@ -100,7 +110,7 @@ def test_aim_lands_on_the_waypoint_through_an_eddy():
 def test_batches_of_flights_give_the_same_results_as_one(monkeypatch):
     """Flights go in batches of similar length; every segment's aim and track are its own, so the
     batch size changes nothing (here 3 against all 20 at once, lengths 0.3-12 km)."""
-    import pipeline.replay.flight as flight
+    import pipeline.glider.flight as flight
 
     eddy = RotatingEddy(center_lat_deg=34.0, center_lon_deg=-120.0, radius_m=4000.0, max_speed_mps=0.1)
     rng = np.random.default_rng(4)
@@ -114,7 +124,7 @@ def test_batches_of_flights_give_the_same_results_as_one(monkeypatch):
         f = fly(lat0, lon0, b, aim.flight_time_s, T0, eddy, speed_mps=U, pitch_deg=26, max_depth_m=60, track=True)
         runs.append((aim, f))
     (a1, f1), (a2, f2) = runs
-    for name in ("lat_deg", "lon_deg", "iterations", "miss_m", "flight_time_s", "pred_lat_deg"):
+    for name in ("lat_deg", "lon_deg", "flights", "miss_m", "flight_time_s", "pred_lat_deg"):
         np.testing.assert_array_equal(getattr(a1, name), getattr(a2, name), err_msg=name)
     for name in ("end_lat_deg", "lat_deg", "depth_m", "u_east_mps", "time_utc"):
         np.testing.assert_array_equal(getattr(f1, name), getattr(f2, name), err_msg=name)
@@ -126,23 +136,15 @@ def test_unreachable_and_missing_waypoints_are_flagged():
     wlat = wlat.copy()
     wlat[1] = np.nan
     aim = aim_ocean(LATS, LONS, wlat, wlon, T0, UniformCurrent(u_east_mps=0.5), ReplayParams(max_iterations=15))
-    assert np.isnan(aim.lat_deg[1]) and aim.iterations[1] == 0 and not aim.converged[1]
-    assert not aim.converged[[0, 2, 3, 4]].any()  # a current faster than the glider
-    assert (aim.iterations[[0, 2, 3, 4]] <= 15).all()
-    # the reported A is the last one flown: its miss is |F(A) - W| and T = |A - L| / U
-    k = [0, 2, 3, 4]
-    np.testing.assert_allclose(geo.inverse(aim.pred_lat_deg[k], aim.pred_lon_deg[k], wlat[k], wlon[k])[0],
-                               aim.miss_m[k], rtol=1e-6)
-    np.testing.assert_allclose(geo.inverse(LATS[k], LONS[k], aim.lat_deg[k], aim.lon_deg[k])[0] / U,
-                               aim.flight_time_s[k], rtol=1e-9)
-
-
-def test_whole_yos_round_the_flight_time():
-    params = ReplayParams(whole_yos=True)
-    wlat, wlon = _wpts()
-    aim = aim_ocean(LATS, LONS, wlat, wlon, T0, UniformCurrent(), params)
-    period = 2 * 60.0 / (U * np.tan(np.deg2rad(26.0)))
-    np.testing.assert_allclose(aim.flight_time_s / period, np.rint(aim.flight_time_s / period), atol=1e-9)
+    assert np.isnan(aim.lat_deg[1]) and aim.flights[1] == 0 and aim.status[1] == "invalid"
+    # a current faster than the glider (0.5 m/s east): W is reachable only downstream, where
+    # U^2 T^2 = |W - v T|^2 has a positive root; elsewhere no aim, and no iterate is written as one
+    for k in (0, 2, 3, 4):
+        we, wn = OFFSETS[0][k], OFFSETS[1][k]
+        a, b, c = U * U - 0.25, we * 0.5, we * we + wn * wn
+        reachable = b > 0 and b * b + a * c >= 0
+        assert aim.status[k] == ("converged" if reachable else "no_solution"), k
+        assert np.isfinite(aim.lat_deg[k]) == reachable and aim.flights[k] <= 15
 
 
 @pytest.mark.parametrize("lat_deg, lon_deg, direction_deg", [
