@@ -1,5 +1,6 @@
-"""Figures of the report (matplotlib, Agg backend): a map per mission, histograms of the
-Tables 1-3 differences, and the surfacing error against the segment length."""
+"""Figures of the report (matplotlib, Agg backend): a map per mission (with the GSHHS coastline
+of :mod:`pipeline.reports.coast`), histograms of the Tables 1-3 differences, and the surfacing
+error against the segment length. Every title says "(synthetic)" when the ocean input was."""
 
 from __future__ import annotations
 
@@ -12,6 +13,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
+from pipeline import geo  # noqa: E402
+from pipeline.export.frames import ellipse_polygon  # noqa: E402
+from pipeline.reports import coast  # noqa: E402
 from pipeline.reports.png import content_key, save_png, up_to_date  # noqa: E402
 from pipeline.reports.tables import SURFACING, TABLES, differences, exclusions  # noqa: E402
 
@@ -25,20 +29,104 @@ def _keyed(path: Path, key: str, draw) -> Path:
     return path
 
 
-def mission_map(rows: pd.DataFrame, tracks: pd.DataFrame | None):
-    """Map of one mission: fixes, waypoints, both aim points, predicted surfacings, replayed tracks.
-
-    Longitude is scaled by cos(latitude) so that distances are true in both directions.
-    """
-    fig, ax = plt.subplots(figsize=(8, 7))
+def _box(rows: pd.DataFrame, tracks: pd.DataFrame | None) -> tuple[float, float, float, float]:
+    """(west, south, east, north) of everything a mission map draws, with a 10 % margin."""
+    lons = [rows[c].to_numpy(float) for c in rows.columns if c.endswith("_lon_deg")]
+    lats = [rows[c].to_numpy(float) for c in rows.columns if c.endswith("_lat_deg")]
     if tracks is not None and len(tracks):
-        for _, tr in tracks.groupby("segment_id"):
-            ax.plot(tr["lon_deg"], tr["lat_deg"], color="0.75", lw=0.6, zorder=1)
+        lons.append(tracks["lon_deg"].to_numpy(float))
+        lats.append(tracks["lat_deg"].to_numpy(float))
+    lon, lat = np.concatenate(lons), np.concatenate(lats)
+    ok = np.isfinite(lon) & np.isfinite(lat)
+    if not ok.any():
+        return -1.0, -1.0, 1.0, 1.0
+    w, e, s, n = lon[ok].min(), lon[ok].max(), lat[ok].min(), lat[ok].max()
+    reach = rows["ukf_semi_major_m"].to_numpy(float) if "ukf_semi_major_m" in rows else np.array([])
+    reach_deg = float(np.nanmax(reach)) / 111_320.0 if np.isfinite(reach).any() else 0.0
+    pad_lat = max(0.1 * (n - s), 0.002, reach_deg)
+    pad_lon = max(0.1 * (e - w), pad_lat / max(np.cos(np.deg2rad(0.5 * (s + n))), 0.05))
+    return float(w - pad_lon), float(s - pad_lat), float(e + pad_lon), float(n + pad_lat)
+
+
+def _nice(length_m: float) -> float:
+    """The largest 1, 2 or 5 x 10^k metres not above ``length_m``."""
+    k = 10.0 ** np.floor(np.log10(length_m))
+    return float(max(m * k for m in (1.0, 2.0, 5.0) if m * k <= length_m))
+
+
+def _scale_bar(ax, box: tuple[float, float, float, float]) -> None:
+    """A scale bar of a round length, about a quarter of the map's width, at its lower left."""
+    w, s, e, n = box
+    lat = s + 0.06 * (n - s)
+    width_m = float(geo.inverse(lat, w, lat, e)[0])
+    length_m = _nice(0.25 * width_m)
+    x0 = w + 0.05 * (e - w)
+    x1 = float(geo.forward(lat, x0, 90.0, length_m)[1])
+    ax.plot([x0, x1], [lat, lat], color="k", lw=3, solid_capstyle="butt", zorder=6)
+    text = f"{length_m / 1000:g} km" if length_m >= 1000 else f"{length_m:g} m"
+    ax.annotate(text, (0.5 * (x0 + x1), lat), xytext=(0, 4), textcoords="offset points", ha="center", fontsize=8,
+                zorder=6)
+
+
+#: a map whose nearest land is closer than this is widened to show that coast
+COAST_CONTEXT_M = 25_000.0
+
+
+def _with_coast(box: tuple[float, float, float, float]) -> tuple[float, float, float, float]:
+    """``box`` widened to the nearest coastline when that is within :data:`COAST_CONTEXT_M`."""
+    w, s, e, n = box
+    if any(p.land for p in coast.polygons(w, s, e, n)):
+        return box
+    near = coast.nearest_land(0.5 * (w + e), 0.5 * (s + n))
+    if near is None or near.distance_m > COAST_CONTEXT_M:
+        return box
+    pad = 0.25 * max(n - s, 0.01)
+    return (min(w, near.lon_deg - pad), min(s, near.lat_deg - pad), max(e, near.lon_deg + pad),
+            max(n, near.lat_deg + pad))
+
+
+def _coastline(ax, box: tuple[float, float, float, float]) -> str:
+    """Draw the GSHHS land inside ``box``; returns '' or why there is no coastline on the map."""
+    w, s, e, n = box
+    shapes = coast.polygons(w, s, e, n)
+    for p in shapes:  # lakes after land, in the sea's colour
+        ax.fill(p.lon_deg, p.lat_deg, facecolor="#e8dcc0" if p.land else "white", edgecolor="0.45", lw=0.7,
+                zorder=0.5 if p.land else 0.6)
+    if any(p.land for p in shapes):
+        ax.fill([], [], facecolor="#e8dcc0", edgecolor="0.45", label=f"land: {coast.SOURCE}")
+        return ""
+    near = coast.nearest_land(0.5 * (w + e), 0.5 * (s + n))
+    where = (f"nearest land {near.distance_m / 1000:.0f} km at {near.bearing_deg:.0f} deg" if near
+             else "no land within 3 deg")
+    return f"open sea: no coastline in this box ({where}, {coast.SOURCE})"
+
+
+def mission_map(rows: pd.DataFrame, tracks: pd.DataFrame | None):
+    """Map of one mission: GSHHS coastline, fixes, waypoints, both aim points, predicted
+    surfacings with the UKF 3-sigma ellipses, replayed tracks and a scale bar.
+
+    Longitude is scaled by cos(latitude) so that distances are true in both directions (at the
+    map's median latitude: a local equidistant map).
+    """
+    fig, ax = plt.subplots(figsize=(11, 7), layout="constrained")
+    box = _with_coast(_box(rows, tracks))
+    if tracks is not None and len(tracks):
+        for i, (_, tr) in enumerate(tracks.groupby("segment_id")):
+            ax.plot(tr["lon_deg"], tr["lat_deg"], color="0.7", lw=0.6, zorder=1,
+                    label="replayed flight towards A_ocean" if i == 0 else None)
     fixes = pd.concat([rows[["start_time_utc", "start_lon_deg", "start_lat_deg"]].set_axis(["t", "lon", "lat"], axis=1),
                        rows[["end_time_utc", "end_lon_deg", "end_lat_deg"]].set_axis(["t", "lon", "lat"], axis=1)])
     fixes = fixes.dropna().sort_values("t")
-    ax.plot(fixes["lon"], fixes["lat"], "-", color="k", lw=0.8, label="GPS fixes (L, surfacing)", zorder=2)
-    ax.plot(fixes["lon"], fixes["lat"], ".", color="k", ms=3, zorder=2)
+    ax.plot(fixes["lon"], fixes["lat"], ".-", color="k", lw=0.8, ms=3, label="GPS fixes (L, surfacing)", zorder=2)
+    has_ellipse = np.isfinite(rows[["pred_ocean_lat_deg", "pred_ocean_lon_deg", "ukf_semi_major_m",
+                                    "ukf_semi_minor_m", "ukf_orientation_deg"]].to_numpy(float)).all(axis=1)
+    if has_ellipse.any():
+        r = rows[has_ellipse]
+        elat, elon = ellipse_polygon(r["pred_ocean_lat_deg"], r["pred_ocean_lon_deg"], r["ukf_semi_major_m"],
+                                     r["ukf_semi_minor_m"], r["ukf_orientation_deg"])
+        for i in range(len(elat)):
+            ax.plot(elon[i], elat[i], color="tab:orange", lw=0.7, alpha=0.8, zorder=2.5,
+                    label="UKF 3-sigma ellipse at the predicted surfacing (A_ocean)" if i == 0 else None)
     layers = (("aim_glider_lon_deg", "aim_glider_lat_deg", "^", "tab:blue", "A_glider", 30),
               ("aim_ocean_lon_deg", "aim_ocean_lat_deg", "v", "tab:green", "A_ocean", 30),
               ("pred_glider_lon_deg", "pred_glider_lat_deg", "x", "tab:blue", "predicted surfacing (A_glider)", 30),
@@ -46,18 +134,25 @@ def mission_map(rows: pd.DataFrame, tracks: pd.DataFrame | None):
               ("wpt_lon_deg", "wpt_lat_deg", "*", "tab:red", "waypoint W", 90))
     for lon, lat, marker, color, label, size in layers:
         ax.scatter(rows[lon], rows[lat], marker=marker, color=color, s=size, label=label, zorder=3, alpha=0.8)
-    lats = rows["start_lat_deg"].to_numpy(float)
-    mid = float(np.median(lats[np.isfinite(lats)])) if np.isfinite(lats).any() else 0.0
-    ax.set_aspect(1.0 / max(np.cos(np.deg2rad(mid)), 0.05), adjustable="datalim")
+    why = _coastline(ax, box)
+    ax.set_xlim(box[0], box[2])
+    ax.set_ylim(box[1], box[3])
+    ax.set_aspect(1.0 / max(np.cos(np.deg2rad(0.5 * (box[1] + box[3]))), 0.05))
+    _scale_bar(ax, box)
     ax.ticklabel_format(useOffset=False)
     ax.set_xlabel("longitude (deg)")
     ax.set_ylabel("latitude (deg)")
     source = rows["ocean_source"].iloc[0] if len(rows) else ""
-    synthetic = " (synthetic)" if len(rows) and bool(rows["ocean_synthetic"].iloc[0]) else ""
-    ax.set_title(f"{rows['mission'].iloc[0] if len(rows) else ''}: ocean {source}{synthetic}", fontsize=10)
-    ax.legend(fontsize=7, loc="best")
+    ax.set_title(f"{rows['mission'].iloc[0] if len(rows) else ''}: ocean {source}{_synthetic(rows)}"
+                 + (f"\n{why}" if why else ""), fontsize=9)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
     ax.grid(alpha=0.3)
     return fig
+
+
+def _synthetic(replay_df: pd.DataFrame) -> str:
+    """' (synthetic)' when any row's ocean input is synthetic, else ''."""
+    return " (synthetic)" if len(replay_df) and replay_df["ocean_synthetic"].astype(bool).any() else ""
 
 
 def histograms(replay_df: pd.DataFrame):
@@ -75,7 +170,8 @@ def histograms(replay_df: pd.DataFrame):
             ax.set_title(f"{title.split(':')[0]} (n={vals.size})" if i == 0 else "", fontsize=9)
     axes[0, 0].set_ylabel("segments")
     axes[1, 0].set_ylabel("segments")
-    fig.suptitle("; ".join(f"{k}: {v[2].split(': ')[1]}" for k, v in TABLES.items()), fontsize=8)
+    fig.suptitle(f"Tables 1-3, ocean {', '.join(sorted(set(replay_df['ocean_source'])))}{_synthetic(replay_df)}\n"
+                 + "; ".join(f"{k}: {v[2].split(': ')[1]}" for k, v in TABLES.items()), fontsize=8)
     fig.tight_layout()
     return fig
 
@@ -89,6 +185,8 @@ def surfacing_error(replay_df: pd.DataFrame):
         ax.scatter(m["range_wpt_m"] / 1000.0, m["actual_error_m"], s=12, label=str(mission))
     ax.set_xlabel("segment length |W - L| (km)")
     ax.set_ylabel("surfacing error |fix - W| (m)")
+    ax.set_title(f"Actual surfacing error, ocean {', '.join(sorted(set(replay_df['ocean_source'])))}"
+                 f"{_synthetic(replay_df)}", fontsize=9)
     ax.grid(alpha=0.3)
     if len(df) and df["mission"].nunique() <= 12:
         ax.legend(fontsize=7)

@@ -1,0 +1,32 @@
+"""The GSHHS coastline of the maps against geography known independently of the code."""
+
+from __future__ import annotations
+
+from pipeline.reports import coast
+
+
+def test_santa_catalina_island_is_land_beside_the_demo():
+    # Santa Catalina Island spans about 33.30-33.48 N, 118.30-118.61 W (USGS GNIS: West End 33.478 N
+    # 118.605 W, Avalon 33.343 N 118.328 W); the box around it holds its polygon
+    shapes = [p for p in coast.polygons(-118.7, 33.25, -118.25, 33.55) if p.land]
+    island = [p for p in shapes if p.lon_deg.max() < -118.2 and p.lat_deg.min() > 33.2]
+    assert len(island) == 1
+    assert 33.25 < island[0].lat_deg.min() < 33.35 and 33.43 < island[0].lat_deg.max() < 33.52
+    assert -118.65 < island[0].lon_deg.min() < -118.55 and -118.35 < island[0].lon_deg.max() < -118.25
+
+
+def test_nearest_land_distances():
+    # Long Beach harbour entrance (33.72 N, 118.19 W) is within a few km of the mainland coast
+    near = coast.nearest_land(-118.19, 33.72)
+    assert near is not None and near.distance_m < 5_000
+    # the demo's first waypoint (33.35 N, 118.60 W) lies 8-16 km south-west of Catalina's coast
+    near = coast.nearest_land(-118.60, 33.35)
+    assert 5_000 < near.distance_m < 16_000 and 0 < near.bearing_deg < 90
+    # mid-Pacific (0 N, 140 W): no land within 3 degrees
+    assert coast.nearest_land(-140.0, 0.0) is None
+
+
+def test_a_box_inside_a_continent_is_land():
+    # central Kansas (38.5 N, 98.5 W): no coastline vertex in a 0.1 deg box, but inside North America
+    shapes = coast.polygons(-98.55, 38.45, -98.45, 38.55)
+    assert [p.land for p in shapes] == [True]
