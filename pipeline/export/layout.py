@@ -30,7 +30,7 @@ def layout() -> fl.Layout:
         topic_config={t: fl.MapTopicSettings(history_mode="all") for t in MAP_COLORS}))
     three_d = fl.ThreeDeePanel(title="3D ENU (m)", config=fl.ThreeDeeConfig(
         follow_tf="enu", fixed_frame="enu", topics={"/enu/scene": fl.BaseRendererSceneUpdateTopicSettings(visible=True)}))
-    track = _plot("Along the path", [("/track/current.depth_m", "depth (m)"),
+    track = _plot("Along the path", [("/track/position.altitude", "z = -depth (m): deeper is lower"),
                                      ("/track/current.u_east_mps", "current east (m/s)"),
                                      ("/track/current.v_north_mps", "current north (m/s)")])
     aims = _plot("Per segment", [("/aim/diagnostics.aim_separation_m", "|A_glider - A_ocean| (m)"),

@@ -4,8 +4,10 @@ Entity paths are documented in ``docs/entities.md``. Timelines: ``time`` (UTC ti
 always datetime64[ns]: bare int64 nanoseconds would silently become null time) and ``segment``
 (sequence = segment_id; surfacing_id for GPS fixes). The wall-clock ``log_time`` timeline is
 switched off so a recording depends on its data only. Dense series (track samples, per-segment
-statistics, fixes) go through ``send_columns`` in chunks of segments; ``rr.log`` only writes the
-sparse per-segment events. The stream writes to a temporary file that is renamed into place
+statistics, fixes) and the per-segment kinds (aims, predictions, legs, UKF ellipses, paths,
+currents: one entity each, one row per segment) go through ``send_columns`` in chunks of
+segments, so the number of entities does not grow with the number of segments; the blueprint's
+visible time ranges make the map and 3D views draw every segment up to the time cursor. The stream writes to a temporary file that is renamed into place
 after ``disconnect()`` wrote the footer.
 """
 
@@ -36,6 +38,12 @@ COLORS = {  # RGBA
 }
 
 
+#: what the map and 3D views draw at the time cursor: every row logged so far (the per-kind
+#: entities hold one row per segment; without it only the latest segment would show)
+SO_FAR = [rrb.VisibleTimeRange(timeline, start=rrb.TimeRangeBoundary.infinite(),
+                               end=rrb.TimeRangeBoundary.cursor_relative()) for timeline in ("time", "segment")]
+
+
 def blueprint(mission: str) -> rrb.Blueprint:
     """Map view, 3D ENU view and time series of one mission, on the ``time`` timeline.
 
@@ -45,15 +53,20 @@ def blueprint(mission: str) -> rrb.Blueprint:
     root = f"/mission/{mission}"
     whole = rrb.TimeAxis(view_range=rr.TimeRange(start=rrb.TimeRangeBoundary.infinite(),
                                                  end=rrb.TimeRangeBoundary.infinite()))
+    map_view = rrb.MapView(origin=root, name="Map: fixes, aims, predictions, legs, UKF 3-sigma", zoom=MAP_ZOOM)
+    map_view.properties["VisibleTimeRanges"] = rrb.VisibleTimeRanges(SO_FAR)  # no time_ranges= argument
     return rrb.Blueprint(
         rrb.Vertical(
             rrb.Horizontal(
-                rrb.MapView(origin=root, name="Map: fixes, aims, predictions, legs, UKF 3-sigma", zoom=MAP_ZOOM),
-                rrb.Spatial3DView(origin=root, name="3D ENU (m): sawtooth, currents, UKF ellipsoids"),
+                map_view,
+                rrb.Spatial3DView(origin=root, name="3D ENU (m): sawtooth, currents, UKF ellipsoids",
+                                  time_ranges=SO_FAR),
+                rrb.TextDocumentView(origin=f"{root}/legend", name="Legend"),
+                column_shares=[3, 3, 1],
             ),
             rrb.Horizontal(
-                rrb.TimeSeriesView(origin=f"{root}/series/track", contents="$origin/depth_m",
-                                   name="Depth along the path (m)", axis_x=whole),
+                rrb.TimeSeriesView(origin=f"{root}/series/track", contents="$origin/z_m",
+                                   name="z = -depth along the path (m): deeper is lower", axis_x=whole),
                 rrb.TimeSeriesView(origin=f"{root}/series/track", name="Model current along the path (m/s)",
                                    contents=["$origin/current_east_mps", "$origin/current_north_mps"], axis_x=whole),
                 rrb.TimeSeriesView(origin=f"{root}/series/aim", name="Per segment: aim differences, misses (m)",
@@ -125,64 +138,102 @@ def _log_track_chunk(rec: rr.RecordingStream, inp: MissionInputs, g: MissionGeom
     rec.send_columns(f"{root}/enu/glider", indexes=_indexes(t, seq),
                      columns=rr.Points3D.columns(positions=g.track_enu_m[lo:hi]))
     n = len(trk)
-    n += _scalars(rec, f"{root}/series/track/depth_m", t, seq, trk["depth_m"])
+    n += _scalars(rec, f"{root}/series/track/z_m", t, seq, -trk["depth_m"])  # plotted: deeper is lower
     n += _scalars(rec, f"{root}/series/track/current_east_mps", t, seq, trk["u_east_mps"])
     n += _scalars(rec, f"{root}/series/track/current_north_mps", t, seq, trk["v_north_mps"])
     return n
 
 
-def _finite(*xs) -> bool:
-    return bool(np.isfinite(np.asarray(xs, float)).all())
+def _ok(*cols) -> np.ndarray:
+    """Rows where every column is finite (NaN positions are left out, never drawn at 0, 0)."""
+    return np.all([np.isfinite(np.asarray(c, float)) for c in cols], axis=0)
 
 
-def _log_segment(rec: rr.RecordingStream, inp: MissionInputs, g: MissionGeometry, root: str, i: int,
-                 times: tuple[np.ndarray, np.ndarray]) -> int:
-    """The sparse events of replay row i: planned leg, aims, predictions, UKF, path, currents.
-    ``times``: the replay's (start, end) times as datetime64[ns]."""
-    r = inp.replay.iloc[i]
-    seg = f"{root}/segment/{int(r.segment_id)}"
-    rec.set_time("time", timestamp=times[0][i])
-    rec.set_time("segment", sequence=int(r.segment_id))
+#: entity (under the mission's root) -> (archetype, style, legend text) of the per-segment kinds
+KINDS = {
+    "aim/glider": (rr.GeoPoints, dict(radii=rr.Radius.ui_points(5.0), colors=COLORS["aim_glider"]),
+                   "A_glider, the on-board aim point"),
+    "aim/ocean": (rr.GeoPoints, dict(radii=rr.Radius.ui_points(5.0), colors=COLORS["aim_ocean"]),
+                  "A_ocean, the ocean-model aim point"),
+    "predicted/glider": (rr.GeoPoints, dict(radii=rr.Radius.ui_points(5.0), colors=COLORS["pred_glider"]),
+                         "predicted surfacing flying towards A_glider"),
+    "predicted/ocean": (rr.GeoPoints, dict(radii=rr.Radius.ui_points(5.0), colors=COLORS["pred_ocean"]),
+                        "predicted surfacing flying towards A_ocean"),
+    "surfacing": (rr.GeoPoints, dict(radii=rr.Radius.ui_points(6.0), colors=COLORS["surfacing"]),
+                  "actual surfacing (first GPS fix after the dive)"),
+    "legs": (rr.GeoLineStrings, dict(radii=rr.Radius.ui_points(1.5), colors=COLORS["leg"]), "planned leg L -> W"),
+    "ukf/ellipse": (rr.GeoLineStrings, dict(radii=rr.Radius.ui_points(1.5), colors=COLORS["ukf"]),
+                    "UKF 3-sigma ellipse at the predicted surfacing (A_ocean)"),
+    "enu/ukf": (rr.Ellipsoids3D, dict(colors=COLORS["ukf"], fill_mode=rr.components.FillMode.MajorWireframe),
+                "UKF 3-sigma ellipsoid (3D)"),
+    "enu/path": (rr.LineStrips3D, dict(colors=COLORS["path"]), "replayed sawtooth of the segment (3D)"),
+    "enu/currents": (rr.Arrows3D, dict(colors=COLORS["current"]), "model current along the path (3D, 1000 s)"),
+}
+
+
+def _hex(rgba) -> str:
+    return "#" + "".join(f"{c:02x}" for c in rgba[:3])
+
+
+def _log_styles(rec: rr.RecordingStream, root: str) -> int:
+    """Colours and sizes of every kind, once (static), and the legend that names them."""
+    for entity, (archetype, style, _) in KINDS.items():
+        rec.log(f"{root}/{entity}", archetype.from_fields(**style), static=True)
+    rows = [("gps", "first good GPS fix of each surfacing", COLORS["gps"]),
+            ("waypoints", "goal waypoints W", COLORS["waypoint"])]
+    rows += [(e, text, style["colors"]) for e, (_, style, text) in KINDS.items()]
+    text = "| colour | entity | what |\n|---|---|---|\n" + "\n".join(
+        f"| <span style='color:{_hex(c)}'>&#9632;</span> {_hex(c)} | `{e}` | {t} |" for e, t, c in rows)
+    rec.log(f"{root}/legend", rr.TextDocument(text, media_type=rr.MediaType.MARKDOWN), static=True)
+    return len(KINDS) + 1
+
+
+def _log_segments(rec: rr.RecordingStream, inp: MissionInputs, g: MissionGeometry, root: str, lo: int, hi: int,
+                  times: tuple[np.ndarray, np.ndarray]) -> int:
+    """Replay rows lo:hi, one ``send_columns`` per kind: aims, predictions, legs, UKF ellipses and
+    ellipsoids, paths, currents (at the dive start) and actual surfacings (at the surfacing).
+    Each row is stamped on both timelines; the segment is the ``segment`` timeline."""
+    r = inp.replay.iloc[lo:hi]
+    seq = r["segment_id"].to_numpy()
+    start, end = times[0][lo:hi], times[1][lo:hi]
+    col = {c: r[c].to_numpy(float) for c in r.columns if c.endswith(("_lat_deg", "_lon_deg"))}
+
+    def send(entity: str, ok: np.ndarray, columns, at: np.ndarray = start) -> int:
+        if not ok.any():
+            return 0
+        rec.send_columns(f"{root}/{entity}", indexes=_indexes(at[ok], seq[ok]), columns=columns)
+        return int(ok.sum())
+
     n = 0
-    points = {
-        "aim/glider": (r.aim_glider_lat_deg, r.aim_glider_lon_deg, "aim_glider"),
-        "aim/ocean": (r.aim_ocean_lat_deg, r.aim_ocean_lon_deg, "aim_ocean"),
-        "predicted/glider": (r.pred_glider_lat_deg, r.pred_glider_lon_deg, "pred_glider"),
-        "predicted/ocean": (r.pred_ocean_lat_deg, r.pred_ocean_lon_deg, "pred_ocean"),
-    }
-    for name, (lat, lon, color) in points.items():
-        if _finite(lat, lon):
-            rec.log(f"{seg}/{name}", rr.GeoPoints(lat_lon=[[lat, lon]], radii=rr.Radius.ui_points(5.0),
-                                                  colors=COLORS[color]))
-            n += 1
-    if _finite(r.start_lat_deg, r.start_lon_deg, r.wpt_lat_deg, r.wpt_lon_deg):
-        rec.log(f"{seg}/leg", rr.GeoLineStrings(lat_lon=[[[r.start_lat_deg, r.start_lon_deg],
-                                                           [r.wpt_lat_deg, r.wpt_lon_deg]]],
-                                                radii=rr.Radius.ui_points(1.5), colors=COLORS["leg"]))
-        n += 1
-    if np.isfinite(g.ellipse_lat_deg[i]).all() and np.isfinite(g.ellipse_lon_deg[i]).all():
-        rec.log(f"{seg}/ukf/ellipse", rr.GeoLineStrings(lat_lon=[_latlon(g.ellipse_lat_deg[i], g.ellipse_lon_deg[i])],
-                                                        radii=rr.Radius.ui_points(1.5), colors=COLORS["ukf"]))
-        rec.log(f"{seg}/enu/ukf", rr.Ellipsoids3D(
-            centers=g.ellipsoid_center_enu_m[i:i + 1], half_sizes=g.ellipsoid_half_size_m[i:i + 1],
-            quaternions=[rr.Quaternion(xyzw=g.ellipsoid_quat_xyzw[i])], colors=COLORS["ukf"],
-            fill_mode=rr.components.FillMode.MajorWireframe))
-        n += 2
-    lo, hi = g.track_bounds[i], g.track_bounds[i + 1]
-    if hi > lo:
-        rec.log(f"{seg}/enu/path", rr.LineStrips3D([g.track_enu_m[lo:hi]], colors=COLORS["path"]))
-        n += 1
-    sel = g.arrow_index[(g.arrow_index >= lo) & (g.arrow_index < hi)]
-    if sel.size:
+    for entity, x in (("aim/glider", "aim_glider"), ("aim/ocean", "aim_ocean"),
+                      ("predicted/glider", "pred_glider"), ("predicted/ocean", "pred_ocean")):
+        ok = _ok(col[f"{x}_lat_deg"], col[f"{x}_lon_deg"])
+        n += send(entity, ok, rr.GeoPoints.columns(positions=_latlon(col[f"{x}_lat_deg"], col[f"{x}_lon_deg"])[ok]))
+    ok = _ok(col["end_lat_deg"], col["end_lon_deg"])
+    n += send("surfacing", ok, rr.GeoPoints.columns(positions=_latlon(col["end_lat_deg"], col["end_lon_deg"])[ok]),
+              at=end)
+    ok = _ok(col["start_lat_deg"], col["start_lon_deg"], col["wpt_lat_deg"], col["wpt_lon_deg"])
+    legs = np.stack([_latlon(col["start_lat_deg"], col["start_lon_deg"]),
+                     _latlon(col["wpt_lat_deg"], col["wpt_lon_deg"])], axis=1)
+    n += send("legs", ok, rr.GeoLineStrings.columns(line_strings=list(legs[ok])))
+    elat, elon = g.ellipse_lat_deg[lo:hi], g.ellipse_lon_deg[lo:hi]
+    ok = np.isfinite(elat).all(axis=1) & np.isfinite(elon).all(axis=1)
+    n += send("ukf/ellipse", ok, rr.GeoLineStrings.columns(
+        line_strings=[_latlon(a, b) for a, b in zip(elat[ok], elon[ok])]))
+    n += send("enu/ukf", ok, rr.Ellipsoids3D.columns(
+        centers=g.ellipsoid_center_enu_m[lo:hi][ok], half_sizes=g.ellipsoid_half_size_m[lo:hi][ok],
+        quaternions=[rr.Quaternion(xyzw=q) for q in g.ellipsoid_quat_xyzw[lo:hi][ok]]))
+    bounds = g.track_bounds[lo:hi + 1]
+    ok = bounds[1:] > bounds[:-1]
+    n += send("enu/path", ok, rr.LineStrips3D.columns(
+        strips=[g.track_enu_m[a:b] for a, b in zip(bounds[:-1][ok], bounds[1:][ok])]))
+    sel = g.arrow_index[(g.arrow_index >= bounds[0]) & (g.arrow_index < bounds[-1])]
+    per_row = np.diff(np.searchsorted(sel, bounds))
+    ok = per_row > 0
+    if ok.any():
         k = np.searchsorted(g.arrow_index, sel)
-        rec.log(f"{seg}/enu/currents", rr.Arrows3D(origins=g.track_enu_m[sel], vectors=g.arrow_vector_m[k],
-                                                   colors=COLORS["current"]))
-        n += 1
-    if _finite(r.end_lat_deg, r.end_lon_deg):
-        rec.set_time("time", timestamp=times[1][i])
-        rec.log(f"{seg}/surfacing", rr.GeoPoints(lat_lon=[[r.end_lat_deg, r.end_lon_deg]],
-                                                 radii=rr.Radius.ui_points(6.0), colors=COLORS["surfacing"]))
-        n += 1
+        n += send("enu/currents", ok, rr.Arrows3D.columns(origins=g.track_enu_m[sel], vectors=g.arrow_vector_m[k])
+                  .partition(per_row[ok]))
     return n
 
 
@@ -203,12 +254,12 @@ def write_rrd(inp: MissionInputs, geom: MissionGeometry, path: Path) -> Written:
         try:
             rec.send_recording_name(f"{inp.deployment} / {inp.mission}")
             times = utc_ns(inp.replay["start_time_utc"]), utc_ns(inp.replay["end_time_utc"])
-            n = _log_static(rec, inp, root) + _log_fixes(rec, inp, root) + _log_segment_series(rec, inp, geom, root)
+            n = _log_static(rec, inp, root) + _log_styles(rec, root) + _log_fixes(rec, inp, root)
+            n += _log_segment_series(rec, inp, geom, root)
             for start in range(0, len(inp.replay), CHUNK_SEGMENTS):
                 stop = min(start + CHUNK_SEGMENTS, len(inp.replay))
                 n += _log_track_chunk(rec, inp, geom, root, geom.track_bounds[start], geom.track_bounds[stop])
-                for i in range(start, stop):
-                    n += _log_segment(rec, inp, geom, root, i, times)
+                n += _log_segments(rec, inp, geom, root, start, stop, times)
         finally:
             rec.disconnect()
     return Written(path, n)

@@ -32,12 +32,15 @@ def rrd(exported) -> dict[str, pa.Table]:
 
 
 def rrd_tables(path: Path) -> dict[str, pa.Table]:
-    """Every entity of the first recording in ``path`` -> its rows (all chunks, sorted by time when timed)."""
+    """Every entity of the first recording in ``path`` -> its rows (all chunks, sorted by time when
+    timed; an entity with timed rows leaves out its static style row)."""
     parts: dict[str, list[pa.Table]] = {}
+    static: dict[str, list[pa.Table]] = {}
     for chunk in RrdReader(path).stream():
-        parts.setdefault(chunk.entity_path, []).append(pa.Table.from_batches([chunk.to_record_batch()]))
+        (static if chunk.is_static else parts).setdefault(chunk.entity_path, []).append(
+            pa.Table.from_batches([chunk.to_record_batch()]))
     out = {}
-    for entity, tables in parts.items():
+    for entity, tables in {**static, **parts}.items():
         table = pa.concat_tables(tables, promote_options="permissive")
         out[entity] = table.sort_by("time") if "time" in table.column_names else table
     return out

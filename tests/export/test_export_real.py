@@ -6,7 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from mcap.reader import make_reader
-from rerun.chunk import RrdReader
+
+from tests.export.conftest import rrd_tables
 
 from pipeline.export import export, verify
 from pipeline.ingest import ingest
@@ -37,10 +38,9 @@ def test_real_replays_verify_and_match_the_rows(real):
         trk = read_table(dep / "replay" / f"{mission}.tracks.parquet")
         assert len(rep) > 0 and len(trk) > 0
         has_aim = np.isfinite(rep["aim_ocean_lat_deg"].to_numpy())
-        entities = {c.entity_path: c for c in RrdReader(dep / "replays" / f"{mission}.rrd").stream()}
-        root = f"/mission/{mission}"
-        for row, ok in zip(rep.itertuples(), has_aim):
-            assert (f"{root}/segment/{row.segment_id}/aim/ocean" in entities) == bool(ok)
+        tables = rrd_tables(dep / "replays" / f"{mission}.rrd")
+        aims = tables.get(f"/mission/{mission}/aim/ocean")
+        assert (aims.column("segment").to_pylist() if aims is not None else []) == rep["segment_id"][has_aim].tolist()
         with open(dep / "replays" / f"{mission}.mcap", "rb") as fh:
             reader = make_reader(fh)
             summary = reader.get_summary()

@@ -8,7 +8,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 from mcap.reader import make_reader
-from rerun.chunk import RrdReader
 
 from pipeline.cli import main
 from pipeline.errors import PipelineError, ReplayError
@@ -19,6 +18,7 @@ from pipeline.export.sample import write_synthetic
 from pipeline.export.view import find_recording
 from pipeline.io import read_table, write_table
 from pipeline.schema import REPLAY, TRACKS
+from tests.export.conftest import rrd_tables
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -35,7 +35,7 @@ def _fail_after(n_calls: int, func):
     return wrapper
 
 
-@pytest.mark.parametrize("module,name,suffix", [(rerun_writer, "_log_segment", ".rrd"),
+@pytest.mark.parametrize("module,name,suffix", [(rerun_writer, "_scalars", ".rrd"),
                                                 (mcap_writer, "_segment", ".mcap")])
 def test_crash_while_writing_leaves_no_file(tmp_path, monkeypatch, module, name, suffix):
     dep = tmp_path / "dep"
@@ -69,9 +69,9 @@ def test_nan_aims_are_left_out_not_drawn(tmp_path):
     rep.loc[1, ["aim_ocean_lat_deg", "aim_ocean_lon_deg"]] = np.nan
     write_table(rep, path, REPLAY.schema)
     rrd, mcap = export(dep)
-    entities = {c.entity_path for c in RrdReader(rrd).stream()}
-    assert f"/mission/{mission}/segment/1/aim/glider" in entities
-    assert f"/mission/{mission}/segment/1/aim/ocean" not in entities
+    tables = rrd_tables(rrd)
+    assert 1 in tables[f"/mission/{mission}/aim/glider"].column("segment").to_pylist()
+    assert tables[f"/mission/{mission}/aim/ocean"].column("segment").to_pylist() == [0, 2, 3]
     with open(mcap, "rb") as fh:
         summary = make_reader(fh).get_summary()
     counts = {summary.channels[k].topic: v for k, v in summary.statistics.channel_message_counts.items()}
@@ -128,10 +128,9 @@ def test_docs_layout_and_entities_match_the_code():
                   "/predicted/ocean", "/track/position", "/track/current", "/enu/scene", "/map/geojson",
                   "/aim/diagnostics"):
         assert f"`{topic}`" in doc, topic
-    for entity in ("gps", "waypoints", "provenance", "enu/glider", "segment/<n>/aim/glider", "segment/<n>/aim/ocean",
-                   "segment/<n>/predicted/glider", "segment/<n>/predicted/ocean", "segment/<n>/leg",
-                   "segment/<n>/surfacing", "segment/<n>/ukf/ellipse", "segment/<n>/enu/path",
-                   "segment/<n>/enu/currents", "segment/<n>/enu/ukf", "series/track/depth_m",
+    for entity in ("gps", "waypoints", "provenance", "legend", "enu/glider", "aim/glider", "aim/ocean",
+                   "predicted/glider", "predicted/ocean", "legs", "surfacing", "ukf/ellipse", "enu/path",
+                   "enu/currents", "enu/ukf", "series/track/z_m",
                    "series/aim/separation_m"):
         assert f"mission/<id>/{entity}`" in doc, entity
 

@@ -29,22 +29,22 @@ def test_one_recording_with_embedded_blueprint(exported):
         rb = chunk.to_record_batch()
         if "ViewBlueprint:class_identifier" in rb.schema.names:
             views += [v[0] for v in rb.column("ViewBlueprint:class_identifier").to_pylist()]
-    assert sorted(views) == ["3D", "Map", "TimeSeries", "TimeSeries", "TimeSeries", "TimeSeries"]
+    assert sorted(views) == ["3D", "Map", "TextDocument", "TimeSeries", "TimeSeries", "TimeSeries", "TimeSeries"]
 
 
 def test_one_aim_point_per_segment_per_algorithm(exported, rrd):
     _, mission, inp, _, _ = exported
     root = f"/mission/{mission}"
-    for seg in inp.replay.itertuples():
-        for algo, lat, lon in (("glider", seg.aim_glider_lat_deg, seg.aim_glider_lon_deg),
-                               ("ocean", seg.aim_ocean_lat_deg, seg.aim_ocean_lon_deg)):
-            table = rrd[f"{root}/segment/{seg.segment_id}/aim/{algo}"]
-            assert table.num_rows == 1
-            np.testing.assert_array_equal(_latlon(table, "GeoPoints:positions"), [[lat, lon]])
-            assert _times(table)[0] == utc_ns(inp.replay["start_time_utc"])[seg.Index]
-            assert table.column("segment").to_pylist() == [seg.segment_id]
+    r = inp.replay
+    for algo in ("glider", "ocean"):
+        table = rrd[f"{root}/aim/{algo}"]  # one entity per kind, one row per segment
+        assert table.num_rows == len(r)
+        np.testing.assert_array_equal(_latlon(table, "GeoPoints:positions"),
+                                      r[[f"aim_{algo}_lat_deg", f"aim_{algo}_lon_deg"]].to_numpy())
+        np.testing.assert_array_equal(_times(table), utc_ns(r["start_time_utc"]))
+        assert table.column("segment").to_pylist() == r["segment_id"].tolist()
     aims = [e for e in rrd if e.endswith("/aim/glider") or e.endswith("/aim/ocean")]
-    assert len(aims) == 2 * len(inp.replay)
+    assert len(aims) == 2
 
 
 def test_one_fix_per_surfacing_and_time_range(exported, rrd):
@@ -63,9 +63,9 @@ def test_track_series_and_enu_path_equal_tracks(exported, rrd):
     _, mission, inp, geom, _ = exported
     root = f"/mission/{mission}"
     trk = inp.tracks
-    depth = rrd[f"{root}/series/track/depth_m"]
+    depth = rrd[f"{root}/series/track/z_m"]
     assert depth.num_rows == len(trk)
-    np.testing.assert_array_equal(np.concatenate(depth.column("Scalars:scalars").to_pylist()), trk["depth_m"])
+    np.testing.assert_array_equal(np.concatenate(depth.column("Scalars:scalars").to_pylist()), -trk["depth_m"])
     np.testing.assert_array_equal(_times(depth), utc_ns(trk["time_utc"]))
     east = rrd[f"{root}/series/track/current_east_mps"]
     np.testing.assert_array_equal(np.concatenate(east.column("Scalars:scalars").to_pylist()), trk["u_east_mps"])
@@ -73,21 +73,22 @@ def test_track_series_and_enu_path_equal_tracks(exported, rrd):
     xyz = np.array([p[0] for p in glider.column("Points3D:positions").to_pylist()])
     np.testing.assert_allclose(xyz[:, 2], -trk["depth_m"].to_numpy(), rtol=0, atol=1e-4)  # float32 in Rerun
     np.testing.assert_allclose(xyz, geom.track_enu_m, rtol=1e-6, atol=0.05)
-    for seg in inp.replay.itertuples():
-        path = rrd[f"{root}/segment/{seg.segment_id}/enu/path"]
-        strip = np.array(path.column("LineStrips3D:strips").to_pylist()[0][0])
-        assert len(strip) == int((trk["segment_id"] == seg.segment_id).sum())
+    path = rrd[f"{root}/enu/path"]
+    assert path.column("segment").to_pylist() == inp.replay["segment_id"].tolist()
+    for seg, strips in zip(inp.replay.itertuples(), path.column("LineStrips3D:strips").to_pylist()):
+        assert len(strips) == 1 and len(strips[0]) == int((trk["segment_id"] == seg.segment_id).sum())
 
 
 def test_ukf_ellipse_polygon_and_ellipsoid(exported, rrd):
     _, mission, inp, geom, _ = exported
     seg = inp.replay.iloc[3]
-    root = f"/mission/{mission}/segment/{seg.segment_id}"
-    ring = np.array(rrd[f"{root}/ukf/ellipse"].column("GeoLineStrings:line_strings").to_pylist()[0][0])
+    root = f"/mission/{mission}"
+    assert rrd[f"{root}/ukf/ellipse"].column("segment").to_pylist()[3] == seg.segment_id
+    ring = np.array(rrd[f"{root}/ukf/ellipse"].column("GeoLineStrings:line_strings").to_pylist()[3][0])
     np.testing.assert_array_equal(ring[:, 0], geom.ellipse_lat_deg[3])
     np.testing.assert_array_equal(ring[0], ring[-1])
     ell = rrd[f"{root}/enu/ukf"]
-    half = np.array(ell.column("Ellipsoids3D:half_sizes").to_pylist()[0][0])
+    half = np.array(ell.column("Ellipsoids3D:half_sizes").to_pylist()[3][0])
     np.testing.assert_allclose(half, [seg.ukf_semi_major_m, seg.ukf_semi_minor_m, seg.ukf_vertical_m], rtol=1e-6)
 
 
