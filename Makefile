@@ -11,11 +11,17 @@ SCHEDULER  ?=
 MISSION    ?=
 
 RUN_ARGS := $(if $(DEPLOYMENT),$(CATALOG)/$(DEPLOYMENT).toml,$(CATALOG)) --out $(OUT) \
-            $(if $(MISSIONS),--missions $(MISSIONS)) $(if $(SCHEDULER),--scheduler $(SCHEDULER))
+            $(if $(MISSIONS),--mission $(MISSIONS)) $(if $(SCHEDULER),--scheduler $(SCHEDULER))
 
-.PHONY: install all test bench verify view screenshot clean
+.PHONY: install browser all test bench verify view screenshot clean
 
-install: $(STAMP)
+install: $(STAMP) browser
+
+## browser: Debian's chromium, in which the tests render the HTML report (apt-get, as root)
+browser:
+	@command -v chromium >/dev/null || { [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null && \
+	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null; } || \
+	  echo "WARNING: chromium is not installed and could not be (needs apt-get as root): the HTML report tests will be SKIPPED"
 
 $(STAMP): pyproject.toml
 	$(PYTHON_SYS) -m venv $(VENV)
@@ -28,7 +34,7 @@ all: $(STAMP)
 	$(PY) -m pipeline run $(RUN_ARGS)
 
 ## test: the test suite (pytest)
-test: $(STAMP)
+test: $(STAMP) browser
 	$(PY) -m pytest -q
 
 ## bench: the benchmarks the issues ask for, baseline and ours in one run

@@ -1,27 +1,120 @@
-"""Logging and progress bars: what was done and skipped goes to stderr."""
+"""Logging and progress: a quiet console, everything else in the run's log file.
+
+At the default level the console (stderr) shows only the lines logged through :func:`console`
+(one per stage per deployment), errors of this package, and progress; every other record,
+library warnings (``warnings`` goes through logging) and dask's own logs included, goes to the
+log file of the deployment being run (:func:`run_log`: ``DIR/<dep>/logs/run.log``). ``-v`` also
+shows this package's INFO lines, ``-vv`` everything at DEBUG; ``-q`` only errors.
+"""
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import sys
+import time
+import warnings
 from collections.abc import Iterable, Iterator
+from pathlib import Path
 from typing import TypeVar
 
 from tqdm import tqdm
 
 T = TypeVar("T")
+#: logger of the console lines (one per stage per deployment, the summary's warnings)
+CONSOLE = "pipeline.console"
+#: seconds between two progress lines when stderr is not a terminal
+PROGRESS_EVERY_S = 10.0
+_FORMAT = "%(asctime)s %(levelname)s %(processName)s %(name)s: %(message)s"
+_state = {"verbose": 0, "quiet": False}
 
 
 def get_logger(name: str) -> logging.Logger:
     return logging.getLogger(name)
 
 
-def setup(verbose: int = 0) -> None:
-    level = logging.WARNING - 10 * min(verbose + 1, 2)  # default INFO, -v DEBUG
-    logging.basicConfig(level=level, stream=sys.stderr, format="%(levelname)s %(name)s: %(message)s", force=True)
+class _ConsoleFilter(logging.Filter):
+    """What reaches the console at each verbosity."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        ours = record.name == "pipeline" or record.name.startswith("pipeline.")
+        if _state["quiet"]:
+            return ours and record.levelno >= logging.ERROR
+        if _state["verbose"] >= 2:
+            return True
+        if record.name == CONSOLE or (ours and record.levelno >= logging.ERROR):
+            return True
+        return _state["verbose"] == 1 and ours and record.levelno >= logging.INFO
+
+
+def setup(verbose: int = 0, quiet: bool = False) -> None:
+    """Console handler on stderr (see the module's docstring); warnings go through logging."""
+    _state.update(verbose=verbose, quiet=quiet)
+    handler = logging.StreamHandler(sys.stderr)
+    handler.addFilter(_ConsoleFilter())
+    handler.setFormatter(logging.Formatter("%(message)s"))
+    root = logging.getLogger()
+    for h in list(root.handlers):
+        if not isinstance(h, logging.FileHandler):
+            root.removeHandler(h)
+    root.addHandler(handler)
+    root.setLevel(logging.DEBUG if verbose >= 2 else logging.INFO)
+    logging.captureWarnings(True)
+    warnings.simplefilter("default")
+
+
+def adopt(*names: str) -> None:
+    """Send the records of libraries that install their own stderr handlers (distributed) through
+    the root logger instead, so that they reach the log file and not the console."""
+    for name in names:
+        lg = logging.getLogger(name)
+        for h in list(lg.handlers):
+            lg.removeHandler(h)
+        lg.propagate = True
+
+
+def console(msg: str, *args) -> None:
+    """A line for the console at the default level (also in the log file)."""
+    logging.getLogger(CONSOLE).info(msg, *args)
+
+
+@contextlib.contextmanager
+def run_log(path: Path) -> Iterator[Path]:
+    """Append every log record (DEBUG and up, every logger) to ``path`` while the block runs."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handler = logging.FileHandler(path, encoding="utf-8")
+    handler.setLevel(logging.DEBUG)
+    handler.setFormatter(logging.Formatter(_FORMAT))
+    root = logging.getLogger()
+    level = root.level
+    root.addHandler(handler)
+    root.setLevel(min(level, logging.INFO) if level else logging.INFO)
+    try:
+        yield path
+    finally:
+        root.removeHandler(handler)
+        root.setLevel(level)
+        handler.close()
+
+
+def _lines(items: Iterable[T], desc: str, total: int | None, unit: str) -> Iterator[T]:
+    """Progress as a console line every :data:`PROGRESS_EVERY_S` seconds (not for the first
+    item, nor when everything finished within that time)."""
+    last = t0 = time.monotonic()
+    for i, item in enumerate(items, 1):
+        yield item
+        now = time.monotonic()
+        if now - last >= PROGRESS_EVERY_S and (total is None or i < total):
+            console("%s: %d%s %s done (%.0f s)", desc, i, f"/{total}" if total else "", unit, now - t0)
+            last = now
 
 
 def progress(items: Iterable[T], desc: str, total: int | None = None, unit: str = "it") -> Iterator[T]:
-    """A progress bar on stderr (silent when stderr is not a terminal)."""
-    return iter(tqdm(items, desc=desc, total=total, unit=unit, file=sys.stderr,
-                     disable=not sys.stderr.isatty(), leave=False))
+    """A progress bar on stderr when it is a terminal, else a line every
+    :data:`PROGRESS_EVERY_S` seconds; nothing with ``-q``."""
+    if _state["quiet"]:
+        return iter(items)
+    if not sys.stderr.isatty():
+        return _lines(items, desc, total, unit)
+    return iter(tqdm(items, desc=desc, total=total, unit=unit, file=sys.stderr, leave=False))

@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
+
+from pipeline.cli import add_missions, deployment_dir, missions_of
 
 
 def register(sub) -> None:
@@ -12,16 +13,15 @@ def register(sub) -> None:
         description="Reads DIR/NAME/replay/<mission>.parquet, <mission>.tracks.parquet and DIR/NAME/surfacings.parquet; "
                     "writes DIR/NAME/replays/<mission>.rrd (Rerun, blueprint embedded), <mission>.mcap (Foxglove) "
                     "and replays/foxglove_layout.json.")
-    p.add_argument("deployment_dir", type=Path, metavar="DIR/NAME", help="deployment output directory")
-    p.add_argument("--mission", "--missions", dest="missions", action="append", nargs="+", metavar="M",
-                   help="only these missions (repeatable; default: every mission with a replay table)")
+    p.add_argument("deployment_dir", type=deployment_dir, metavar="DIR/NAME", help="deployment output directory")
+    add_missions(p, "only these missions (default: every mission with a replay table)")
     p.set_defaults(func=_run)
 
 
 def _run(args: argparse.Namespace) -> int:
     from pipeline.export import export  # deferred: --help and other verbs start fast
 
-    missions = [m for group in args.missions for m in group] if args.missions else None
+    missions = missions_of(args)
     for path in export(args.deployment_dir, missions):
         print(path)
     return 0

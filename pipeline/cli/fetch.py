@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from pipeline.cli import add_missions, deployment_dir, missions_of
+
 
 def register(sub) -> None:
     p = sub.add_parser(
@@ -13,14 +15,13 @@ def register(sub) -> None:
                     "(snapshots around each segment, its box + margin, depths below its dive) to the cache "
                     "directory as NetCDF and DIR/NAME/ocean/<mission>.json (what, from where, coverage, sha256, "
                     "per-segment coverage). A re-run reads nothing already cached.")
-    p.add_argument("deployment_dir", type=Path, metavar="DIR/NAME", help="deployment output directory (after ingest)")
+    p.add_argument("deployment_dir", type=deployment_dir, metavar="DIR/NAME", help="deployment output directory (after ingest)")
     p.add_argument("--ocean", required=True, metavar="SOURCE",
                    help="catalog/ocean/*.toml, a NetCDF file, glob, directory, OPeNDAP URL (url#mode=bytes for "
                         "HTTP byte ranges) or a URL/path template with {time:%%Y%%m%%d%%H}")
     p.add_argument("--kind", choices=("roms", "depth_level", "cf"), help="product shape (default: from SOURCE)")
     p.add_argument("--cache-dir", type=Path, help="where subsets are cached (default: DIR/NAME/../_cache/ocean)")
-    p.add_argument("--mission", "--missions", dest="missions", action="append", nargs="+", metavar="M",
-                   help="only these missions (repeatable)")
+    add_missions(p, "only these missions")
     p.set_defaults(func=_run)
 
 
@@ -30,7 +31,7 @@ def _run(args: argparse.Namespace) -> int:
 
     spec = spec_from_argument(args.ocean, args.kind)
     cache = args.cache_dir or args.deployment_dir.parent / "_cache" / "ocean"
-    missions = [m for group in args.missions for m in group] if args.missions else None
+    missions = missions_of(args)
     res = fetch(args.deployment_dir, spec, cache, missions)
     for mission, path in sorted(res.records.items()):
         bad = res.not_covered.get(mission, [])

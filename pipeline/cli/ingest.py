@@ -6,6 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from pipeline.cli import add_missions, missions_of
+
 HELP = "read Slocum archives (binaries, Dockserver logs, .ma/.mi) into surfacings/segments Parquet"
 DESCRIPTION = """\
 Reads SOURCE files and folders (any mix): Slocum binaries .sbd .tbd .dbd .ebd .mbd .nbd and
@@ -26,7 +28,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", required=True, type=Path, metavar="DIR", help="output root folder")
     p.add_argument("--cache-dir", action="append", default=[], type=Path, metavar="CAC",
                    help="folder with .cac/.ccc sensor caches (repeatable)")
-    p.add_argument("--missions", nargs="+", metavar="MISSION", help="ingest only these missions")
+    add_missions(p, "ingest only these missions")
     p.set_defaults(func=run)
 
 
@@ -37,7 +39,7 @@ def run(args: argparse.Namespace) -> int:
     if not discover(args.sources):
         raise IngestError(f"{', '.join(map(str, args.sources))}: no Slocum binaries, Dockserver logs (*.log) or "
                           "mission files (.ma/.mi) found; pass the folders of the glider archive")
-    res = ingest(args.sources, args.deployment, args.out, cache_dirs=args.cache_dir, missions=args.missions)
+    res = ingest(args.sources, args.deployment, args.out, cache_dirs=args.cache_dir, missions=missions_of(args))
     print(f"{res.deployment_dir}: {len(res.missions)} missions, {res.n_surfacings} surfacings, "
           f"{res.n_segments} segments, {res.n_rejects} rejects ({res.n_rejected_files} of {res.n_files} files)")
     err = res.missing_cache_error()

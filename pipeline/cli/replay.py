@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
+from pipeline.cli import add_missions, deployment_dir, missions_of
 from pipeline.config import ReplayParams
 
 
@@ -14,20 +14,21 @@ def register(sub) -> None:
         description="Reads DIR/NAME/missions/<mission>/segments.parquet (ingest), settings.parquet and the "
                     "mission's fetched ocean source (DIR/NAME/ocean/<mission>.json, or --ocean); writes "
                     "DIR/NAME/replay/<mission>.parquet (one row per segment) and <mission>.tracks.parquet.")
-    p.add_argument("deployment_dir", type=Path, help="DIR/NAME, the deployment's output folder")
-    p.add_argument("--mission", action="append", dest="missions", metavar="M",
-                   help="mission id to replay (repeatable; default: all)")
+    p.add_argument("deployment_dir", type=deployment_dir, help="DIR/NAME, the deployment's output folder")
+    add_missions(p, "only these missions (default: all)")
     p.add_argument("--ocean", metavar="SOURCE", help="ocean file to aim with instead of the fetched source")
     d = ReplayParams()
-    p.add_argument("--speed", type=float, default=d.speed_mps, help="horizontal through-water speed U (m/s)")
-    p.add_argument("--pitch", type=float, default=d.pitch_deg, help="dive/climb pitch (deg)")
-    p.add_argument("--max-depth", type=float, default=d.default_max_depth_m,
-                   help="yo depth where the segment has none (m)")
+    p.add_argument("--speed-mps", type=float, default=d.speed_mps,
+                   help="horizontal through-water speed U (m/s; old spelling --speed)")
+    p.add_argument("--pitch-deg", type=float, default=d.pitch_deg, help="dive/climb pitch (deg; old spelling --pitch)")
+    p.add_argument("--max-depth-m", type=float, default=d.default_max_depth_m,
+                   help="yo depth where the segment has none (m; old spelling --max-depth)")
     p.add_argument("--form", choices=("firmware", "exact"), default=d.onboard_form, help="on-board aiming form")
     p.add_argument("--correction", choices=("auto", "on", "off"), default="auto",
                    help="on-board current correction (auto: u_use_current_correction of the mission files)")
     p.add_argument("--whole-yos", action="store_true", help="end segments on whole yos")
-    p.add_argument("--tolerance", type=float, default=d.tolerance_m, help="A_ocean fixed-point tolerance (m)")
+    p.add_argument("--tolerance-m", type=float, default=d.tolerance_m,
+                   help="A_ocean fixed-point tolerance (m; old spelling --tolerance)")
     p.add_argument("--max-iterations", type=int, default=d.max_iterations, help="A_ocean fixed-point iterations")
     p.set_defaults(func=run)
 
@@ -36,14 +37,15 @@ def run(args: argparse.Namespace) -> int:
     from pipeline.replay.stage import replay
 
     params = ReplayParams(
-        speed_mps=args.speed, pitch_deg=args.pitch, default_max_depth_m=args.max_depth, onboard_form=args.form,
+        speed_mps=args.speed_mps, pitch_deg=args.pitch_deg, default_max_depth_m=args.max_depth_m,
+        onboard_form=args.form,
         current_correction={"auto": None, "on": True, "off": False}[args.correction], whole_yos=args.whole_yos,
-        tolerance_m=args.tolerance, max_iterations=args.max_iterations)
+        tolerance_m=args.tolerance_m, max_iterations=args.max_iterations)
     ocean = None
     if args.ocean:
         from pipeline.ocean import open_reader
 
         ocean = open_reader(args.ocean)
-    for path in replay(args.deployment_dir, params, missions=args.missions, ocean=ocean):
+    for path in replay(args.deployment_dir, params, missions=missions_of(args), ocean=ocean):
         print(path)
     return 0

@@ -1,23 +1,32 @@
-"""``report DIR/NAME``: the paper's Tables 1-3 and figures of a replayed deployment."""
+"""``report DIR/NAME [--open]``: the paper's Tables 1-3, the figures and the HTML report of a
+replayed deployment."""
 
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
+import sys
+import webbrowser
+
+from pipeline.cli import deployment_dir
 
 
 def register(sub) -> None:
     p = sub.add_parser(
-        "report", help="Tables 1-3 and figures from the replay",
-        description="Reads DIR/NAME/replay/<mission>.parquet and .tracks.parquet; writes "
-                    "DIR/NAME/reports/tables.{csv,md,tex} and DIR/NAME/reports/figures/*.png.")
-    p.add_argument("deployment_dir", type=Path, help="DIR/NAME, the deployment's output folder")
+        "report", help="Tables 1-3, figures and the HTML report from the replay",
+        description="Reads DIR/NAME/replay/<mission>.parquet and .tracks.parquet (and the deployment tables, "
+                    "replays/); writes DIR/NAME/reports/tables.{csv,md,tex}, reports/figures/*.png, "
+                    "reports/index.html and reports/missions/<mission>.html.")
+    p.add_argument("deployment_dir", type=deployment_dir, help="DIR/NAME, the deployment's output folder")
+    p.add_argument("--open", action="store_true", help="open reports/index.html in the web browser afterwards")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from pipeline.reports import report
 
-    for path in report(args.deployment_dir):
-        print(path)
+    paths = report(args.deployment_dir)
+    index = (args.deployment_dir / "reports" / "index.html").resolve()
+    print(f"{len(paths)} files under {args.deployment_dir / 'reports'}; open {index}")
+    if args.open and not webbrowser.open(index.as_uri()):
+        print(f"no web browser found; open {index.as_uri()} by hand", file=sys.stderr)
     return 0

@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from pipeline import PROJECT_ROOT
+from pipeline.cli import add_missions, missions_of
 
 DEFAULT_CATALOG = PROJECT_ROOT / "catalog" / "deployments"
 
@@ -23,9 +24,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, default=None, help="output folder (default: each descriptor's 'output')")
     p.add_argument("--scheduler", default=None,
                    help="sync | threads | local | tcp://HOST:PORT (default $DASK_SCHEDULER_ADDRESS, else local)")
-    p.add_argument("--missions", default=None, help="comma-separated mission ids to run (default: all)")
+    add_missions(p, "only these mission ids (default: all)", several=False)
     p.add_argument("--workers", type=int, default=None, help="workers of threads/local (default: CPU count)")
-    p.add_argument("--wait", type=float, default=0.0, metavar="SECONDS",
+    p.add_argument("--wait-s", type=float, default=0.0, metavar="SECONDS",
                    help="wait this long for another run holding a deployment's lock (default: refuse at once)")
     p.set_defaults(func=_run)
 
@@ -33,8 +34,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def _run(args: argparse.Namespace) -> int:
     from pipeline.run import run  # deferred: --help and other verbs start fast
 
-    missions = [m for m in args.missions.split(",") if m] if args.missions else None
-    summary = run(args.descriptors, out=args.out, scheduler=args.scheduler, missions=missions,
-                  lock_wait_s=args.wait, n_workers=args.workers)
+    summary = run(args.descriptors, out=args.out, scheduler=args.scheduler, missions=missions_of(args),
+                  lock_wait_s=args.wait_s, n_workers=args.workers)
     print(summary.render(), file=sys.stdout)
     return 0 if summary.ok else 1

@@ -16,6 +16,9 @@ def register(sub) -> None:
     p.add_argument("--deployment", help="deployment name under OUT")
     p.add_argument("--mission", help="mission id")
     p.add_argument("--screenshot", type=Path, metavar="FILE", help="write a PNG instead of opening a window")
+    p.add_argument("--web", action="store_true",
+                   help="serve Rerun's web viewer (from the installed rerun-sdk) on http://127.0.0.1:9090 instead "
+                        "of opening a window (no display needed)")
     p.set_defaults(func=_run)
 
 
@@ -26,4 +29,4 @@ def _run(args: argparse.Namespace) -> int:
     if args.screenshot:
         print(screenshot(rrd, args.screenshot))
         return 0
-    return view(rrd)
+    return view(rrd, web=args.web)

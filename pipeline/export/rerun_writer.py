@@ -7,8 +7,9 @@ switched off so a recording depends on its data only. Dense series (track sample
 statistics, fixes) and the per-segment kinds (aims, predictions, legs, UKF ellipses, paths,
 currents: one entity each, one row per segment) go through ``send_columns`` in chunks of
 segments, so the number of entities does not grow with the number of segments; the blueprint's
-visible time ranges make the map and 3D views draw every segment up to the time cursor. The stream writes to a temporary file that is renamed into place
-after ``disconnect()`` wrote the footer.
+visible time ranges make the map and 3D views draw every segment up to the time cursor. The
+stream writes to a temporary file that is renamed into place after ``disconnect()`` wrote the
+footer.
 """
 
 from __future__ import annotations

@@ -5,10 +5,11 @@ from __future__ import annotations
 import os
 import socket
 import subprocess
+import sys
 import time
 from pathlib import Path
 
-from pipeline.errors import PipelineError
+from pipeline.errors import ConfigError, PipelineError
 from pipeline.export.verify import replay_files, rerun_cli
 from pipeline.io import atomic_path
 
@@ -41,8 +42,26 @@ def find_recording(out: Path, deployment: str | None = None, mission: str | None
     return chosen[0]
 
 
-def view(rrd: Path) -> int:
-    """Open the Rerun viewer on ``rrd`` (blocks until it is closed); returns its exit status."""
+#: port of the web viewer of ``view --web`` (HTTP, on 127.0.0.1 only)
+WEB_PORT = 9090
+
+
+def has_display() -> bool:
+    """Whether a native viewer window can open (X11 or Wayland on Linux; always elsewhere)."""
+    return not sys.platform.startswith("linux") or bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def view(rrd: Path, web: bool = False) -> int:
+    """Open the Rerun viewer on ``rrd`` (blocks until it is closed); returns its exit status.
+    ``web``: serve the installed rerun-sdk's web viewer on http://127.0.0.1:WEB_PORT instead."""
+    if web:
+        print(f"serving the Rerun web viewer of {rrd} on http://127.0.0.1:{WEB_PORT} (Ctrl-C stops it)")
+        return subprocess.call([rerun_cli(), str(rrd), "--web-viewer", "--bind", "127.0.0.1",
+                                "--web-viewer-port", str(WEB_PORT)])
+    if not has_display():
+        raise ConfigError(f"no display (neither DISPLAY nor WAYLAND_DISPLAY is set) to open the Rerun viewer on {rrd}; "
+                          f"add --web to serve Rerun's web viewer on http://127.0.0.1:{WEB_PORT} instead, or "
+                          "--screenshot FILE to render it to a PNG")
     return subprocess.call([rerun_cli(), str(rrd)])
 
 

@@ -260,11 +260,17 @@ def ingest(sources: Sequence[Path | str], deployment: str, out_dir: Path, cache_
                   SETTINGS.schema)]
     _write_all(jobs)
     _aggregate(dep_dir, fresh)
-    _log_counts(res, fresh)
+    _log_counts(res, fresh, sum(len(w) for w in wpts), sum(len(s) for s in sets))
     return res
 
 
-def _log_counts(res: IngestResult, fresh: dict[str, dict[str, pd.DataFrame]]) -> None:
+def _log_counts(res: IngestResult, fresh: dict[str, dict[str, pd.DataFrame]], n_waypoints: int,
+                n_settings: int) -> None:
+    if not res.missions:  # only mission files (.ma/.mi) and files of no mission: no surfacing to count
+        log.info("ingest %s: %d mission files and files of no mission = %d read + %d rejected; %d waypoints, "
+                 "%d settings, %d records rejected", res.deployment_dir.name, res.n_files,
+                 res.n_files - res.n_rejected_files, res.n_rejected_files, n_waypoints, n_settings, res.n_rejects)
+        return
     by_kind: dict[str, int] = {}
     for t in fresh.values():
         for kind, n in t[REJECTS.name]["kind"].value_counts().items():

@@ -22,8 +22,10 @@ def report(deployment_dir: Path, noise: UkfNoise = UkfNoise()) -> list[Path]:
     """Tables and figures of every replayed mission of a deployment.
 
     Reads ``DIR/<dep>/replay/<mission>.parquet`` (+ ``.tracks.parquet``), writes
-    ``DIR/<dep>/reports/tables.{csv,md,tex}`` and ``reports/figures/*.png`` (with the UKF
-    figures of :mod:`pipeline.reports.ukf_figures` for the deployment's UKF ``noise``).
+    ``DIR/<dep>/reports/tables.{csv,md,tex}``, ``reports/figures/*.png`` (with the UKF
+    figures of :mod:`pipeline.reports.ukf_figures` for the deployment's UKF ``noise``) and the
+    HTML pages ``reports/index.html``, ``reports/missions/<mission>.html``
+    (:mod:`pipeline.reports.html`), which link the replays of ``replays/`` that exist.
 
     Returns
     -------
@@ -31,6 +33,7 @@ def report(deployment_dir: Path, noise: UkfNoise = UkfNoise()) -> list[Path]:
         The files written.
     """
     from pipeline.reports.figures import figures  # matplotlib only when figures are made
+    from pipeline.reports.html import write_html
     from pipeline.reports.ukf_figures import ukf_figures
 
     deployment_dir = Path(deployment_dir)
@@ -50,7 +53,9 @@ def report(deployment_dir: Path, noise: UkfNoise = UkfNoise()) -> list[Path]:
     sources = ", ".join(sorted({f"{s}{' (synthetic)' if syn else ''}" for s, syn in
                                 zip(replay_df["ocean_source"], replay_df["ocean_synthetic"]) if s})) or "none"
     out_dir = deployment_dir / "reports"
-    paths = write_tables(tables(replay_df), out_dir, sources)
+    stats = tables(replay_df)
+    paths = write_tables(stats, out_dir, sources)
     paths += figures(replay_df, tracks, out_dir / "figures")
     paths += list(ukf_figures(out_dir / "figures", noise))
+    paths += write_html(deployment_dir, replay_df, stats, sources)  # after the figures it shows
     return paths

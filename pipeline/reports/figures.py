@@ -143,14 +143,14 @@ def mission_map(rows: pd.DataFrame, tracks: pd.DataFrame | None):
     ax.set_xlabel("longitude (deg)")
     ax.set_ylabel("latitude (deg)")
     source = rows["ocean_source"].iloc[0] if len(rows) else ""
-    ax.set_title(f"{rows['mission'].iloc[0] if len(rows) else ''}: ocean {source}{_synthetic(rows)}"
+    ax.set_title(f"{rows['mission'].iloc[0] if len(rows) else ''}: ocean {source}{synthetic_label(rows)}"
                  + (f"\n{why}" if why else ""), fontsize=9)
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
     ax.grid(alpha=0.3)
     return fig
 
 
-def _synthetic(replay_df: pd.DataFrame) -> str:
+def synthetic_label(replay_df: pd.DataFrame) -> str:
     """' (synthetic)' when any row's ocean input is synthetic, else ''."""
     return " (synthetic)" if len(replay_df) and replay_df["ocean_synthetic"].astype(bool).any() else ""
 
@@ -170,7 +170,7 @@ def histograms(replay_df: pd.DataFrame):
             ax.set_title(f"{title.split(':')[0]} (n={vals.size})" if i == 0 else "", fontsize=9)
     axes[0, 0].set_ylabel("segments")
     axes[1, 0].set_ylabel("segments")
-    fig.suptitle(f"Tables 1-3, ocean {', '.join(sorted(set(replay_df['ocean_source'])))}{_synthetic(replay_df)}\n"
+    fig.suptitle(f"Tables 1-3, ocean {', '.join(sorted(set(replay_df['ocean_source'])))}{synthetic_label(replay_df)}\n"
                  + "; ".join(f"{k}: {v[2].split(': ')[1]}" for k, v in TABLES.items()), fontsize=8)
     fig.tight_layout()
     return fig
@@ -186,7 +186,7 @@ def surfacing_error(replay_df: pd.DataFrame):
     ax.set_xlabel("segment length |W - L| (km)")
     ax.set_ylabel("surfacing error |fix - W| (m)")
     ax.set_title(f"Actual surfacing error, ocean {', '.join(sorted(set(replay_df['ocean_source'])))}"
-                 f"{_synthetic(replay_df)}", fontsize=9)
+                 f"{synthetic_label(replay_df)}", fontsize=9)
     ax.grid(alpha=0.3)
     if len(df) and df["mission"].nunique() <= 12:
         ax.legend(fontsize=7)

@@ -2,7 +2,7 @@
 stale according to the manifest (:mod:`pipeline.run.manifest`).
 
 Order per deployment (under its lock): [simulate, when the descriptor generates its archive] ->
-ingest (per mission) -> aggregate -> fetch -> replay (per mission) -> report -> export -> verify
+ingest (per mission) -> aggregate -> fetch -> replay (per mission) -> export -> report -> verify
 (per mission). Mission stages go to the executor; each result is written to the manifest as it
 arrives, so an interrupted run keeps what finished. A mission that fails is reported with its
 reason and its later stages are skipped; the other missions and deployments go on.
@@ -11,12 +11,13 @@ reason and its later stages are skipped; the other missions and deployments go o
 from __future__ import annotations
 
 import time
+import traceback
 from collections.abc import Collection, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from pipeline.errors import PipelineError
-from pipeline.log import get_logger, progress
+from pipeline.log import console, get_logger, progress, run_log
 from pipeline.run import stages
 from pipeline.run.catalog import Deployment, find_descriptors, load_descriptor
 from pipeline.run.executor import RECYCLE_DEPLOYMENT_RSS_BYTES, Executor
@@ -25,7 +26,14 @@ from pipeline.run.manifest import HashCache, Manifest, code_version
 from pipeline.schema import REJECTS, SEGMENTS
 
 log = get_logger(__name__)
+#: full tracebacks of failed stages: the run's log file only (the console gets the first line)
+trace_log = get_logger("pipeline.trace")
 DEPLOYMENT = "(deployment)"
+LOG_FILE = Path("logs") / "run.log"
+
+
+def first_line(text: str) -> str:
+    return text.strip().splitlines()[0] if text.strip() else ""
 
 
 @dataclass
@@ -43,6 +51,8 @@ class DeploymentSummary:
     segments: int = 0
     rejects: int = 0
     error: str = ""
+    #: the run's log file of the deployment ('' when it never started)
+    log_path: str = ""
 
     @property
     def ok(self) -> bool:
@@ -55,16 +65,36 @@ class DeploymentSummary:
     def missions_skipped(self) -> list[str]:
         return sorted(set(self.missions) - set(self.missions_run()) - set(self.failed))
 
-    def render(self) -> str:
-        head = f"{self.name} ({self.descriptor})"
+    def row(self) -> list[str]:
+        """The deployment's row of the summary table (:data:`SUMMARY_HEADER`)."""
         if self.error:
-            return f"{head}: FAILED: {self.error}"
-        lines = [f"{head}: {len(self.missions)} missions: {len(self.missions_run())} run, "
-                 f"{len(self.missions_skipped())} up to date, {len(self.failed)} failed; "
-                 f"{self.segments} segments, {self.rejects} rejects"]
-        lines.append("  time per stage: " + ", ".join(f"{s} {t:.1f} s" for s, t in self.stage_s.items()))
-        lines += [f"  FAILED {m}: {why}" for m, why in sorted(self.failed.items())]
+            return [self.name, "-", "-", "-", "-", "-", "-", "FAILED"]
+        return [self.name, str(len(self.missions)), str(len(self.missions_run())), str(len(self.missions_skipped())),
+                str(len(self.failed)), str(self.segments), str(self.rejects),
+                f"{sum(self.stage_s.values()):.1f}"]
+
+    def render(self) -> str:
+        """What went wrong, and the time per stage (the table row is :meth:`row`)."""
+        where = f"; traceback and details in {self.log_path}" if self.log_path else ""
+        if self.error:
+            return f"  FAILED {self.name} ({self.descriptor}): " + self.error.strip().replace("\n", "\n    ")
+        lines = [f"  {self.name}: " + ", ".join(f"{s} {t:.1f} s" for s, t in self.stage_s.items() if t >= 0.05)]
+        lines += [f"  FAILED {self.name} {m if m != DEPLOYMENT else '(deployment)'}: {first_line(why)}{where}"
+                  for m, why in sorted(self.failed.items())]
         return "\n".join(lines)
+
+
+SUMMARY_HEADER = ["deployment", "missions", "run", "up to date", "failed", "segments", "rejects", "time (s)"]
+
+
+def table(header: list[str], rows: list[list[str]]) -> str:
+    """A plain-text table: the first column left-aligned, the others right-aligned."""
+    widths = [max(len(r[i]) for r in [header, *rows]) for i in range(len(header))]
+
+    def fmt(r: list[str]) -> str:
+        return "  ".join(c.ljust(w) if i == 0 else c.rjust(w) for i, (c, w) in enumerate(zip(r, widths)))
+
+    return "\n".join([fmt(header), *(fmt(r) for r in rows)])
 
 
 @dataclass
@@ -77,8 +107,18 @@ class RunSummary:
         return all(d.ok for d in self.deployments)
 
     def render(self) -> str:
-        body = "\n".join(d.render() for d in self.deployments) or "no deployment"
-        return f"{body}\n{'ok' if self.ok else 'SOMETHING FAILED'} in {self.seconds:.1f} s"
+        if not self.deployments:
+            return f"no deployment found ({self.seconds:.1f} s)"
+        body = [table(SUMMARY_HEADER, [d.row() for d in self.deployments])]
+        body += [d.render() for d in self.deployments]
+        bad = [d for d in self.deployments if not d.ok]
+        if not bad:
+            body.append(f"ok: {len(self.deployments)} deployment(s) in {self.seconds:.1f} s")
+        else:
+            n = sum(len(d.failed) for d in bad)
+            body.append(f"FAILED: {len(bad)} of {len(self.deployments)} deployment(s)"
+                        + (f", {n} mission stage(s)" if n else "") + f" (above); {self.seconds:.1f} s")
+        return "\n".join(body)
 
 
 class _DeploymentRun:
@@ -93,13 +133,17 @@ class _DeploymentRun:
     def _timed(self, stage: str, t0: float) -> None:
         self.summary.stage_s[stage] = self.summary.stage_s.get(stage, 0.0) + time.perf_counter() - t0
 
-    def deployment_stage(self, stage: str, sources: tuple[Path, ...] = (), *, check_content: bool = True) -> bool:
-        """Run a deployment-level stage in this process unless fresh; False when it failed."""
+    def deployment_stage(self, stage: str, sources: tuple[Path, ...] = (), *, check_content: bool = True,
+                         announce: bool = True) -> bool:
+        """Run a deployment-level stage in this process unless fresh; False when it failed.
+        ``announce``: its console line (one per stage; off for the second half of a stage)."""
         t0 = time.perf_counter()
         planned = self.manifest.plan(stage, stages.inputs(stage, self.dep, None, sources),
                                      stages.params(stage, self.dep), self.hashes)
         if self.manifest.fresh(None, stage, planned, self.hashes, check_content=check_content):
             self.summary.skipped.setdefault(stage, []).append(DEPLOYMENT)
+            if announce:
+                console("%s %s: up to date", self.dep.name, stage)
             return True
         log.info("%s: %s", self.dep.name, stage)
         error = ""
@@ -107,15 +151,19 @@ class _DeploymentRun:
             stages.run_deployment_stage(stage, self.dep, sources)
         except Exception as exc:  # reported in the summary; the other deployments still run
             error = stages.describe(exc)
+            trace_log.info("%s %s failed:\n%s", self.dep.name, stage, traceback.format_exc())
         outputs = [] if error else stages.outputs(stage, self.dep, None)
         self.manifest.record(None, stage, planned, outputs, self.hashes, seconds=time.perf_counter() - t0, error=error)
         self.hashes.save()
         self._timed(stage, t0)
         if error:
             self.summary.failed[DEPLOYMENT] = "; ".join(filter(None, [self.summary.failed.get(DEPLOYMENT), f"{stage}: {error}"]))
-            log.error("%s %s failed: %s", self.dep.name, stage, error)
+            log.error("%s %s FAILED: %s (traceback in %s)", self.dep.name, stage, first_line(error),
+                      self.summary.log_path)
             return False
         self.summary.ran.setdefault(stage, []).append(DEPLOYMENT)
+        if announce:
+            console("%s %s: done (%.1f s)", self.dep.name, stage, time.perf_counter() - t0)
         return True
 
     def mission_stage(self, stage: str, missions: Sequence[str]) -> list[str]:
@@ -135,7 +183,7 @@ class _DeploymentRun:
                                                              for m, _ in stale])
         pending = dict(zip(futures, stale))
         done = self.executor.as_completed(pending)
-        for fut in progress(done, desc=f"{self.dep.name} {stage}", total=len(pending), unit="mission"):
+        for fut in progress(done, desc=f"{self.dep.name} {stage}", total=len(pending), unit="missions"):
             m, planned = pending[fut]
             try:
                 res: stages.TaskResult = fut.result()
@@ -149,11 +197,19 @@ class _DeploymentRun:
                 good.append(m)
             else:
                 self.summary.failed[m] = f"{stage}: {res.error}"
-                log.error("%s %s %s failed: %s", self.dep.name, m, stage, res.error)
+                log.error("%s %s %s FAILED: %s (traceback in %s)", self.dep.name, m, stage, first_line(res.error),
+                          self.summary.log_path)
+                if res.trace:
+                    trace_log.info("%s %s %s failed:\n%s", self.dep.name, m, stage, res.trace)
         self.hashes.save()
         if pending:
             self.executor.recycle()  # memory stays bounded by the largest mission, not their number
             self._timed(stage, t0)
+        if missions:
+            n_bad = len(pending) - (len(good) - (len(missions) - len(stale)))
+            console("%s %s: %d mission(s) run, %d up to date%s (%.1f s)", self.dep.name, stage,
+                    len(pending) - n_bad, len(missions) - len(stale), f", {n_bad} FAILED" if n_bad else "",
+                    time.perf_counter() - t0)
         return [m for m in missions if m in good]
 
     def prune(self, current: Collection[str]) -> None:
@@ -192,16 +248,20 @@ class _DeploymentRun:
             return
         s.missions = self.missions()
         ingested = self.mission_stage("ingest", s.missions)
-        self.deployment_stage("ingest", self.shared)  # a failure here is reported; the missions go on
+        self.deployment_stage("ingest", self.shared, announce=False)  # a failure is reported; the missions go on
         if not self.deployment_stage("aggregate"):
             return
         ready = [m for m in ingested if stages.has_segments(self.dep, m)]
         for m in sorted(set(ingested) - set(ready)):
             log.warning("%s %s: no segments; fetch, replay and export skipped", self.dep.name, m)
+        if len(ready) < len(ingested):
+            console("%s: %d of %d missions have no segment (fetch, replay, export skip them)", self.dep.name,
+                    len(ingested) - len(ready), len(ingested))
         replayed = self.mission_stage("replay", self.mission_stage("fetch", ready))
-        if any((self.dep.deployment_dir / "replay").glob("*.parquet")):
+        exported = self.mission_stage("export", replayed)
+        if any((self.dep.deployment_dir / "replay").glob("*.parquet")):  # after export: its pages link the replays
             self.deployment_stage("report")
-        self.mission_stage("verify", self.mission_stage("export", replayed))
+        self.mission_stage("verify", exported)
         for m in s.missions_skipped():
             log.info("%s %s: nothing to do", self.dep.name, m)
         d = self.dep.deployment_dir
@@ -213,12 +273,14 @@ def run_one(dep: Deployment, executor: Executor, missions: Collection[str] | Non
     """Run one loaded deployment under its lock; never raises a PipelineError (it is summarised).
     ``strict``: a ``missions`` id not in the archive is an error (else it is ignored: several
     deployments run, each takes the ids it has)."""
-    summary = DeploymentSummary(dep.name, str(dep.descriptor))
+    summary = DeploymentSummary(dep.name, str(dep.descriptor), log_path=str(dep.deployment_dir / LOG_FILE))
     try:
-        with deployment_lock(dep.deployment_dir, wait_s=lock_wait_s):
+        with deployment_lock(dep.deployment_dir, wait_s=lock_wait_s), run_log(dep.deployment_dir / LOG_FILE):
+            log.info("run of %s (%s) starts", dep.name, dep.descriptor)
             _DeploymentRun(dep, executor, missions, summary, strict).run()
     except PipelineError as exc:
         summary.error = str(exc)
+        log.error("%s FAILED: %s", dep.name, first_line(str(exc)))
     return summary
 
 

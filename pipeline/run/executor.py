@@ -24,7 +24,7 @@ from typing import Any
 import dask
 
 from pipeline.errors import ConfigError
-from pipeline.log import get_logger
+from pipeline.log import adopt, get_logger
 
 log = get_logger(__name__)
 SCHEDULERS = ("sync", "threads", "local")
@@ -89,6 +89,7 @@ class Executor:
         elif self.scheduler not in ("sync", "threads") and self._client is None:
             from distributed import Client, LocalCluster
 
+            adopt("distributed", "tornado", "bokeh")  # their records go to the run's log file, not the console
             for name in ("distributed", "tornado", "bokeh"):  # their INFO chatter drowns the stages' log
                 logging.getLogger(name).setLevel(logging.WARNING)
             if self.scheduler == "local":
@@ -96,7 +97,7 @@ class Executor:
                 with dask.config.set({"distributed.scheduler.allowed-failures": 1}):
                     self._cluster = LocalCluster(n_workers=self.n_workers, threads_per_worker=1, processes=True,
                                                  memory_limit=WORKER_MEMORY_LIMIT, dashboard_address=None,
-                                                 silence_logs=logging.ERROR)
+                                                 silence_logs=logging.CRITICAL)  # workers' stderr is the console
                 self._client = Client(self._cluster, set_as_default=False)
             else:
                 try:
@@ -154,6 +155,13 @@ class Executor:
             self._pool.shutdown(wait=True)
             self._pool = None
         if self._client is not None:
+            if self._cluster is not None:  # what the workers logged (they write nothing to the console)
+                try:
+                    for worker, records in self._client.get_worker_logs().items():
+                        for level, msg in records:
+                            log.debug("worker %s: %s %s", worker, level, msg)
+                except Exception as exc:  # a worker already gone: its log is lost, the run is not
+                    log.debug("worker logs not collected: %s", exc)
             self._client.close()
             self._client = None
         if self._cluster is not None:

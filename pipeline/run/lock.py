@@ -15,9 +15,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from pipeline.errors import LockedError
-from pipeline.log import get_logger
-
-log = get_logger(__name__)
+from pipeline.log import console
 
 
 @contextlib.contextmanager
@@ -54,10 +52,10 @@ def deployment_lock(deployment_dir: Path, wait_s: float = 0.0, poll_s: float = 0
                 if time.monotonic() >= deadline:
                     raise LockedError(
                         f"{deployment_dir}: another run ({holder}) is working on this deployment "
-                        f"(lock {path}); wait for it to finish, or pass --wait SECONDS to queue behind it"
+                        f"(lock {path}); wait for it to finish, or pass --wait-s SECONDS to queue behind it"
                     ) from None
                 if not waited:
-                    log.info("%s: waiting up to %.0f s for the run holding %s (%s)", deployment_dir.name,
+                    console("%s: waiting up to %.0f s for the run holding %s (%s)", deployment_dir.name,
                              wait_s, path, holder)
                     waited = True
                 time.sleep(poll_s)

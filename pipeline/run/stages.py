@@ -25,7 +25,7 @@ from pipeline.schema import REJECTS, SEGMENTS, SENSORS, SETTINGS, SURFACINGS, WA
 #: Stages per mission: ingest, fetch, replay, export, verify. Deployment-level stages run in the
 #: driver: ``simulate`` first, ``ingest`` of the mission files (.ma/.mi -> waypoints, settings)
 #: and of the files of no mission (``UNASSIGNED``) after the missions' ingest, then
-#: ``aggregate``; ``report`` after replay.
+#: ``aggregate``; ``report`` after export (its pages link the replays).
 DEPLOYMENT_TABLES = (SURFACINGS, SEGMENTS, REJECTS, SENSORS, WAYPOINTS, SETTINGS)
 
 
@@ -38,6 +38,8 @@ class TaskResult:
     seconds: float
     error: str = ""
     info: dict[str, Any] = field(default_factory=dict)
+    #: the full traceback of an unexpected error (for the run's log file), else ''
+    trace: str = ""
 
     @property
     def ok(self) -> bool:
@@ -112,7 +114,7 @@ def run_task(stage: str, dep: Deployment, mission: str, sources: tuple[Path, ...
             info = _call(stage, dep, mission, sources)
         return TaskResult(stage, mission, time.perf_counter() - t0, info=info)
     except Exception as exc:  # a bug in a stage fails its mission, not the run
-        return TaskResult(stage, mission, time.perf_counter() - t0, error=describe(exc))
+        return TaskResult(stage, mission, time.perf_counter() - t0, error=describe(exc), trace=traceback.format_exc())
 
 
 def inputs(stage: str, dep: Deployment, mission: str | None, sources: tuple[Path, ...] = ()) -> list[Path]:
@@ -136,8 +138,9 @@ def inputs(stage: str, dep: Deployment, mission: str | None, sources: tuple[Path
         return files
     if stage == "replay":
         return [m / SEGMENTS.path, m / SURFACINGS.path, d / SETTINGS.path, d / "ocean" / f"{mission}.json"]
-    if stage == "report":
-        return _files(d / "replay", "*.parquet")
+    if stage == "report":  # the HTML pages also summarise the deployment tables and link the replays
+        return (_files(d / "replay", "*.parquet") + [d / t.path for t in (SURFACINGS, SEGMENTS, REJECTS)]
+                + _files(d / "replays"))
     if stage == "export":  # it also reads the mission's rows of the deployment's surfacings table
         return outputs("replay", dep, mission) + [m / SURFACINGS.path]
     if stage == "verify":

@@ -118,8 +118,9 @@ def test_cli_replay_and_report(deployment, tmp_path, capsys):
     assert (rows["ocean_miss_m"] < 1.0).all()
     assert main(["report", str(deployment)]) == 0
     assert (deployment / "reports" / "tables.csv").exists()
-    assert main(["replay", str(tmp_path / "missing"), "--ocean", str(path)]) == 2
-    assert "run the ingest stage" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exc:  # the folder is checked while the line is parsed
+        main(["replay", str(tmp_path / "missing"), "--ocean", str(path)])
+    assert exc.value.code == 2 and "run the ingest stage" in capsys.readouterr().err
 
 
 def test_measured_flight_settings_are_used_when_asked(tmp_path, factories):
