@@ -65,7 +65,8 @@ def ukf_figures(out_dir: Path, noise: UkfNoise = UkfNoise()) -> list[Path]:
         ``ukf_fig2_attitude_only.png``, ``ukf_fig3_attitude_pressure.png``.
     """
     out_dir = Path(out_dir)
-    subtitle = "2 km straight segment, 60 m yos at 26 deg, 0.75 km/h; dead-reckoning UKF (docs/ukf.md)"
+    subtitle = ("synthetic nominal 2 km straight segment (not a place: no coastline), 60 m yos at 26 deg, 0.75 km/h; "
+                "dead-reckoning UKF (docs/ukf.md)")
     paths = []
     for stem, pressure, distances, title in FIGURES:
         path = out_dir / f"{stem}.png"

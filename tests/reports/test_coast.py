@@ -30,3 +30,41 @@ def test_a_box_inside_a_continent_is_land():
     # central Kansas (38.5 N, 98.5 W): no coastline vertex in a 0.1 deg box, but inside North America
     shapes = coast.polygons(-98.55, 38.45, -98.45, 38.55)
     assert [p.land for p in shapes] == [True]
+
+
+def _map_texts(rows, tracks):
+    import matplotlib.pyplot as plt
+
+    from pipeline.reports.figures import mission_map
+
+    fig = mission_map(rows, tracks)
+    ax = fig.axes[0]
+    texts = ax.get_title(), [t.get_text() for t in ax.get_legend().get_texts()]
+    plt.close(fig)
+    return texts
+
+
+def test_every_map_draws_a_coastline_or_says_why_not(tmp_path):
+    import numpy as np
+
+    from pipeline.export.sample import write_synthetic
+    from pipeline.io import read_table
+
+    dep = tmp_path / "demo"
+    mission = write_synthetic(dep, 4)
+    rows = read_table(dep / "replay" / f"{mission}.parquet")
+    tracks = read_table(dep / "replay" / f"{mission}.tracks.parquet")
+    title, legend = _map_texts(rows, tracks)  # beside Santa Catalina Island
+    assert any(t.startswith("land: GSHHS") for t in legend) and "open sea" not in title
+    assert "synthetic" in title
+    assert {"GPS fixes (L, surfacing)", "A_glider", "A_ocean", "waypoint W", "replayed flight towards A_ocean",
+            "UKF 3-sigma ellipse at the predicted surfacing (A_ocean)"} <= set(legend)
+    for frame in (rows, tracks):  # the same mission moved to the middle of the Pacific
+        for c in [c for c in frame.columns if c.endswith("lon_deg")]:
+            frame[c] = frame[c] - 21.5
+        for c in [c for c in frame.columns if c.endswith("lat_deg")]:
+            frame[c] = frame[c] - 33.4
+    assert np.isfinite(rows["start_lat_deg"]).all()
+    title, legend = _map_texts(rows, tracks)
+    assert "open sea: no coastline in this box (no land within 3 deg" in title
+    assert not any(t.startswith("land:") for t in legend)
