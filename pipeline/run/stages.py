@@ -25,7 +25,8 @@ from pipeline.schema import NAVIGATION, REJECTS, SEGMENTS, SENSORS, SETTINGS, ST
 #: Stages per mission: ingest, fetch, replay, export, verify. Deployment-level stages run in the
 #: driver: ``simulate`` first, ``ingest`` of the mission files (.ma/.mi -> waypoints, settings)
 #: and of the files of no mission (``UNASSIGNED``) after the missions' ingest, then
-#: ``aggregate`` and ``forecast`` (tidal / fleet forecasts, per mission file); ``report`` after replay; ``og1`` (the OG1 / IOOS DAC NetCDF per glider) after export.
+#: ``aggregate`` and ``forecast`` (tidal / fleet forecasts, per mission file); ``report`` after export (its
+#: pages link the replays); ``og1`` (the OG1 / IOOS DAC NetCDF per glider) after export.
 DEPLOYMENT_TABLES = (SURFACINGS, SEGMENTS, REJECTS, SENSORS, WAYPOINTS, SETTINGS)
 
 
@@ -38,6 +39,8 @@ class TaskResult:
     seconds: float
     error: str = ""
     info: dict[str, Any] = field(default_factory=dict)
+    #: the full traceback of an unexpected error (for the run's log file), else ''
+    trace: str = ""
 
     @property
     def ok(self) -> bool:
@@ -112,7 +115,7 @@ def run_task(stage: str, dep: Deployment, mission: str, sources: tuple[Path, ...
             info = _call(stage, dep, mission, sources)
         return TaskResult(stage, mission, time.perf_counter() - t0, info=info)
     except Exception as exc:  # a bug in a stage fails its mission, not the run
-        return TaskResult(stage, mission, time.perf_counter() - t0, error=describe(exc))
+        return TaskResult(stage, mission, time.perf_counter() - t0, error=describe(exc), trace=traceback.format_exc())
 
 
 def inputs(stage: str, dep: Deployment, mission: str | None, sources: tuple[Path, ...] = ()) -> list[Path]:
@@ -139,8 +142,9 @@ def inputs(stage: str, dep: Deployment, mission: str | None, sources: tuple[Path
     if stage == "replay":
         return [m / SEGMENTS.path, m / SURFACINGS.path, m / STEERING.path, d / SETTINGS.path,
                 d / "ocean" / f"{mission}.json", d / "forecasts" / f"{mission}.parquet"]
-    if stage == "report":
-        return _files(d / "replay", "*.parquet") + _files(d / "aims", "*.parquet")
+    if stage == "report":  # the HTML pages also summarise the deployment tables and link the replays
+        return (_files(d / "replay", "*.parquet") + _files(d / "aims", "*.parquet")
+                + [d / t.path for t in (SURFACINGS, SEGMENTS, REJECTS)] + _files(d / "replays"))
     if stage == "og1":
         return [d / SURFACINGS.path] + _files(d / "missions", NAVIGATION.path) + _files(d / "replay", "*.parquet")
     if stage == "export":  # it also reads the mission's rows of the deployment's surfacings table
