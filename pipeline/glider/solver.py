@@ -3,10 +3,11 @@ solver on the flight map, vectorised over segments (``docs/statistics.md``, "Aim
 
 The unknowns of a segment are the through-water heading psi and the flight time T; the flight
 map F(psi, T) is the surfacing position of :func:`pipeline.glider.flight._fly_enu` in the ENU frame
-of L. The aim point is A = L + U T (sin psi, cos psi) (the glider dead-reckons to A). The
-iteration starts from the exact constant-current solution for the current at L, and updates the
-Jacobian of F by Broyden's rule from the analytic Jacobian of a constant mean current
-``v = (F - U T d) / T``; a step that does not reduce |F - W| is halved (line search). In a
+of L. The aim point is A = L + U T (sin psi, cos psi) (the glider dead-reckons to A). Each flight
+warm-starts the track relaxation from the previous one (``PASSES`` passes), so the aim and the track
+converge together. The iteration starts from the exact constant-current solution for the current at L and takes Newton
+steps with the Jacobian of a constant mean current ``v = (F - U T d) / T`` (the mean current
+the last flight saw); a step that does not reduce |F - W| is halved (line search). In a
 uniform current the start is exact and one flight confirms it.
 
 Outcomes per segment (``status``): ``converged`` (|F - W| < tolerance, track settled),
@@ -28,6 +29,8 @@ from pipeline.glider.flight import _fly_enu, batches
 STATUSES = ("converged", "no_solution", "beyond_max_dive", "not_converged", "invalid")
 #: a line-search step is halved at most this often before it is taken anyway
 _HALVINGS = 3
+#: track relaxation passes per flight, warm-started from the previous flight's track
+PASSES = 1
 
 
 @dataclass(frozen=True)
@@ -66,6 +69,17 @@ def constant_current_aim(we, wn, vx, vy, speed_mps) -> tuple[np.ndarray, np.ndar
     ok = np.isfinite(t) & (t >= 0)
     heading = np.degrees(np.arctan2(we - vx * t, wn - vy * t))
     return heading, np.where(ok, t, np.nan), ok
+
+
+def _store(drift: np.ndarray, idx: np.ndarray, new: np.ndarray) -> np.ndarray:
+    """Write the rows ``idx`` of ``drift`` (n, K) from ``new`` (len(idx), k); columns beyond
+    either width hold the row's last value."""
+    k = new.shape[1]
+    if k > drift.shape[1]:
+        drift = np.concatenate([drift, np.repeat(drift[:, -1:], k - drift.shape[1], axis=1)], axis=1)
+    drift[idx, :k] = new
+    drift[idx, k:] = new[:, -1:]
+    return drift
 
 
 def solve_aim(start_lat_deg, start_lon_deg, wpt_lat_deg, wpt_lon_deg, start_ns, field: OceanReader, *, speed_mps,
@@ -118,9 +132,11 @@ def solve_aim(start_lat_deg, start_lon_deg, wpt_lat_deg, wpt_lon_deg, start_ns, 
     fe, fn, miss = np.full(n, np.nan), np.full(n, np.nan), np.full(n, np.nan)
     inside = np.zeros(n, bool)
     flights = np.zeros(n, np.int32)
-    jac = np.zeros((n, 2, 2))
     prev = {"psi": psi.copy(), "t": t_s.copy(), "re": np.full(n, np.nan), "rn": np.full(n, np.nan)}
     halvings = np.zeros(n, np.int32)
+    # each flight warm-starts its track relaxation from the previous flight's drift (one pass):
+    # the aim and the track converge together, one ocean sample pass per flight
+    drift_e, drift_n = np.zeros((n, 1)), np.zeros((n, 1))
     active = ok.copy()
     for _ in range(max_flights):
         idx = np.flatnonzero(active)
@@ -129,9 +145,11 @@ def solve_aim(start_lat_deg, start_lon_deg, wpt_lat_deg, wpt_lon_deg, start_ns, 
         steady = np.zeros(n, bool)
         for sub in batches(t_s[idx]):
             b = idx[sub]
-            east, north, _, _, _, _, grid, ins, conv, _ = _fly_enu(
+            east, north, _, _, _, _, grid, ins, conv, new_drift = _fly_enu(
                 lat0[b], lon0[b], np.degrees(psi[b]), t_s[b], t0[b], field, u[b], pitch[b], depth[b], time_step_s,
+                drift_guess=(drift_e[b], drift_n[b]), max_passes=PASSES, track_tolerance_m=tolerance_m,
                 bias=(bias_e[b], bias_n[b]))
+            drift_e, drift_n = _store(drift_e, b, new_drift[0]), _store(drift_n, b, new_drift[1])
             rows = np.arange(b.size)
             fe[b], fn[b] = east[rows, grid.last], north[rows, grid.last]
             inside[b], steady[b] = ins, conv
@@ -158,18 +176,10 @@ def solve_aim(start_lat_deg, start_lon_deg, wpt_lat_deg, wpt_lon_deg, start_ns, 
         _, _, can = constant_current_aim(we[go], wn[go], ve, vn, u[go])
         hopeless = ~done & ~can & (flights[go] >= 2)
         status[go[hopeless]] = "no_solution"
-        # Jacobian: analytic for the mean current on the first step, Broyden's update after
-        first = ~np.isfinite(prev["re"][go])
-        j_new = np.stack([np.stack([u[go] * t_s[go] * d_n, u[go] * d_e + ve], -1),
-                          np.stack([-u[go] * t_s[go] * d_e, u[go] * d_n + vn], -1)], -2)
-        dx = np.stack([psi[go] - prev["psi"][go], t_s[go] - prev["t"][go]], -1)
-        dr = np.stack([re - prev["re"][go], rn - prev["rn"][go]], -1)
-        j = np.where(first[:, None, None], j_new, jac[go])
-        norm = np.einsum("ij,ij->i", dx, dx)
-        upd = ~first & (norm > 0)
-        corr = dr - np.einsum("ijk,ik->ij", j, dx)
-        j[upd] += np.einsum("ij,ik->ijk", corr[upd], dx[upd]) / norm[upd, None, None]
-        jac[go] = j
+        # Jacobian of the flight map for the mean current the flight saw: dF/dpsi = U T (cos, -sin),
+        # dF/dT = U (sin, cos) + v (quasi-Newton: v is taken constant)
+        j = np.stack([np.stack([u[go] * t_s[go] * d_n, u[go] * d_e + ve], -1),
+                      np.stack([-u[go] * t_s[go] * d_e, u[go] * d_n + vn], -1)], -2)
         prev["psi"][go], prev["t"][go], prev["re"][go], prev["rn"][go] = psi[go], t_s[go], re, rn
         halvings[go] = 0
         det = j[:, 0, 0] * j[:, 1, 1] - j[:, 0, 1] * j[:, 1, 0]
