@@ -11,6 +11,7 @@ import pandas as pd
 
 from pipeline.geo import SLOCUM_NO_VALUE, inverse, nmea_to_decimal
 from pipeline.ingest.files import glider_of
+from pipeline.ingest.files import utc_from_s as _utc
 from pipeline.schema import SEGMENTS, SENSORS, SURFACINGS
 
 
@@ -30,12 +31,10 @@ class SurfacingRules:
     water_v_lead_s: float = 120.0
 
 
-def _utc(seconds: np.ndarray) -> pd.DatetimeIndex:
-    return pd.to_datetime(np.round(np.asarray(seconds, float) * 1e9).astype("int64"), utc=True)
-
-
 def _iso(seconds: float) -> str:
-    return pd.Timestamp(round(seconds * 1e9), tz="UTC").isoformat()
+    """s since 1970 -> ISO 8601 UTC, or the number itself when it is not a representable time."""
+    t = _utc(np.array([seconds]))[0]
+    return f"{seconds!r} s" if pd.isna(t) else t.isoformat()
 
 
 def _last_at_or_before(t_src: np.ndarray, v_src: np.ndarray, t: np.ndarray, t_min: np.ndarray | None = None) -> np.ndarray:

@@ -20,10 +20,10 @@ import numpy as np
 import pandas as pd
 
 from pipeline.geo import SLOCUM_NO_VALUE, nmea_to_decimal
-from pipeline.ingest.files import UNASSIGNED, mission_from_full_filename
+from pipeline.ingest.files import NUMBER_RE as _NUM
+from pipeline.ingest.files import TIME_RANGE_S, UNASSIGNED, mission_from_full_filename, utc_from_s
 from pipeline.schema import SENSORS, SURFACINGS
 
-_NUM = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
 _KEY = re.compile(r"^\s*(Vehicle Name:|Curr Time:|DR\s+Location:|GPS\s+\w+\s*:|sensor:|Waypoint:|Because:|MissionName:)")
 _VEHICLE = re.compile(r"^\s*Vehicle Name:\s*([A-Za-z0-9_\-]+)\s*$")
 _TIME = re.compile(r"^\s*Curr Time:\s*([A-Z][a-z]{2} [A-Z][a-z]{2}\s+\d{1,2} \d\d:\d\d:\d\d \d{4})(?:\s+MT:\s*\d+)?\s*$")
@@ -33,7 +33,6 @@ _GPS = re.compile(rf"^\s*GPS\s+(Location|TooFar|Invalid)\s*:\s*{_POS}")
 _SENSOR = re.compile(rf"^\s*sensor:\s*([A-Za-z_]\w*)\(([^()]*)\)=({_NUM})\s+({_NUM})\s+secs ago\s*$")
 _WPT = re.compile(rf"^\s*Waypoint:\s*\(\s*({_NUM})\s*,\s*({_NUM})\s*\)\s*Range:\s*({_NUM})\s*m,\s*"
                   rf"Bearing:\s*({_NUM})\s*deg,\s*Age:\s*(\S+)\s*$")
-_BECAUSE = re.compile(r"^\s*Because:\s*(.*?)\s*(?:\[.*\])?\s*$")
 _MISSION = re.compile(r"^\s*MissionName:\s*(\S+)\s+MissionNum:\s*(\S+)")
 #: ages at or above this are "no value" (1e+308 secs ago)
 _NO_AGE = 1e300
@@ -62,6 +61,18 @@ class LogParse:
     surfacings: pd.DataFrame
     sensors: pd.DataFrame
     rejects: list[dict]
+
+
+def _in_range(t_s: float) -> bool:
+    return bool(np.isfinite(t_s)) and TIME_RANGE_S[0] <= t_s < TIME_RANGE_S[1]
+
+
+def _because(line: str) -> str:
+    """The reason of a ``Because:`` line without its trailing ``[...]`` code (linear, no regex)."""
+    text = line.split("Because:", 1)[1].strip()
+    if text.endswith("]") and "[" in text:
+        text = text[:text.index("[")]
+    return text.strip()
 
 
 def _lines(path: Path) -> list[str]:
@@ -119,8 +130,8 @@ def parse_dialogs(path: Path) -> tuple[list[Dialog], list[dict]]:
             cur = Dialog(line=n, glider=m[1], because=pending_because, mission=pending_mission)
             dialogs.append(cur)
             pending_because, pending_mission = "", ""
-        elif (m := _BECAUSE.match(line)) and word == "Because":
-            pending_because = m[1]
+        elif word == "Because":
+            pending_because = _because(line)
         elif (m := _MISSION.match(line)):
             pending_mission = mission_from_full_filename(m[2]) or ""
             if not pending_mission:
@@ -129,10 +140,16 @@ def parse_dialogs(path: Path) -> tuple[list[Dialog], list[dict]]:
             rej(n, f"{word} line outside a dialog (no Vehicle Name before it)")
         elif (m := _TIME.match(line)):
             try:
-                cur.time_s = datetime.strptime(" ".join(m[1].split()), "%a %b %d %H:%M:%S %Y").replace(
+                t_s = datetime.strptime(" ".join(m[1].split()), "%a %b %d %H:%M:%S %Y").replace(
                     tzinfo=timezone.utc).timestamp()
             except ValueError as exc:
                 rej(n, f"Curr Time does not parse ({exc})")
+                continue
+            if _in_range(t_s):
+                cur.time_s = t_s
+            else:
+                cur.time_s = np.nan
+                rej(n, f"Curr Time {m[1]!r} is not between 1990 and 2100")
         elif (m := _GPS.match(line)):
             pos = _position(m, 1)
             if m[1] != "Location":
@@ -140,7 +157,9 @@ def parse_dialogs(path: Path) -> tuple[list[Dialog], list[dict]]:
             elif isinstance(pos, str):
                 rej(n, f"GPS Location: {pos}", "fix")
             elif not np.isfinite(cur.time_s):
-                rej(n, "GPS Location before any Curr Time in the dialog", "fix")
+                rej(n, "GPS Location before any valid Curr Time in the dialog", "fix")
+            elif not _in_range(cur.time_s - pos[2]):
+                rej(n, f"GPS Location: fix age {pos[2]:g} s puts the fix before 1990", "fix")
             else:
                 cur.fix = (cur.time_s - pos[2], pos[0], pos[1])
         elif (m := _DR.match(line)):
@@ -151,6 +170,9 @@ def parse_dialogs(path: Path) -> tuple[list[Dialog], list[dict]]:
                 cur.dr = (pos[0], pos[1])
         elif (m := _SENSOR.match(line)):
             value, age = float(m[3]), float(m[4])
+            if age < _NO_AGE and np.isfinite(cur.time_s) and not _in_range(cur.time_s - age):
+                rej(n, f"sensor {m[1]}: age {age:g} s puts the update before 1990 or after the call")
+                continue
             cur.sensors.append((n, m[1], m[2], np.nan if abs(value) == SLOCUM_NO_VALUE else value,
                                 np.nan if age >= _NO_AGE else age))
         elif (m := _WPT.match(line)):
@@ -167,6 +189,11 @@ def parse_dialogs(path: Path) -> tuple[list[Dialog], list[dict]]:
 def parse_log(path: Path, deployment: str) -> LogParse:
     """Surfacings, sensors and rejects of one Dockserver log (see the module docstring)."""
     dialogs, rejects = parse_dialogs(path)
+    if not dialogs and not rejects:
+        size = path.stat().st_size
+        rejects.append({"source_file": str(path), "position": "file", "kind": "file", "mission": "",
+                        "reason": "empty file" if size == 0 else
+                        f"no surface dialog in {size} bytes (no 'Vehicle Name:' line): not a Dockserver log"})
     fixed = [d for d in dialogs if d.fix is not None]
     for d in dialogs:
         if d.fix is None:
@@ -215,7 +242,6 @@ def parse_log(path: Path, deployment: str) -> LogParse:
     sensors["mission"] = sensors["mission"].replace("", UNASSIGNED)
     sensors["deployment"] = deployment
     sensors["source_file"] = str(path)
-    sensors["time_utc"] = pd.to_datetime(np.round((sensors["curr_s"] - sensors["age_s"].fillna(0.0)) * 1e9)
-                                         .astype("int64"), utc=True)
+    sensors["time_utc"] = utc_from_s(sensors["curr_s"] - sensors["age_s"].fillna(0.0))
     sensors.loc[sensors["age_s"].isna(), "time_utc"] = pd.NaT
     return LogParse(surf, sensors[SENSORS.names], rejects)

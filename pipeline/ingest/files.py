@@ -15,6 +15,9 @@ import tempfile
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
+import numpy as np
+import pandas as pd
+
 from pipeline.errors import IngestError
 from pipeline.types import SourceKind
 
@@ -30,8 +33,21 @@ UNASSIGNED = "_unassigned"
 
 _LONG_NAME = re.compile(r"^(?P<mission>[A-Za-z0-9_][A-Za-z0-9_\-]*-\d{4}-\d{1,3}-\d+)-\d+$")
 _MISSION_NUM = re.compile(r"(?<![A-Za-z0-9_\-])([A-Za-z0-9_][A-Za-z0-9_\-]*-\d{4}-\d{1,3}-\d+)(?:-\d+)?")
+#: record times outside [1990-01-01, 2100-01-01) UTC (s since 1970) are corrupt, in every input
+TIME_RANGE_S = (631152000.0, 4102444800.0)
+#: a number in a text record: unambiguous, so that matching is linear in the line's length
+NUMBER_RE = r"[-+]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d+)?"
 #: directories, relative to a data file's folder, searched for caches when none are given
 CACHE_NEIGHBOURS = (".", "cac", "cache", "../cac", "../cache", "../../cac", "../../cache")
+
+
+def utc_from_s(seconds) -> pd.DatetimeIndex:
+    """s since 1970 -> UTC timestamps; NaN or a time pandas cannot hold (outside 1677..2262) is
+    NaT, never an overflow (the readers reject records outside :data:`TIME_RANGE_S` first)."""
+    s = np.asarray(seconds, float)
+    ok = np.isfinite(s) & (np.abs(s) < 9.2e9)
+    ns = np.where(ok, np.round(np.where(ok, s, 0.0) * 1e9), float(np.iinfo(np.int64).min))
+    return pd.to_datetime(ns.astype("int64"), utc=True)
 
 
 def classify(path: Path) -> SourceKind | None:

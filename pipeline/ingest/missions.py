@@ -11,9 +11,9 @@ import numpy as np
 import pandas as pd
 
 from pipeline.geo import nmea_to_decimal
+from pipeline.ingest.files import NUMBER_RE as _NUM
 from pipeline.schema import SETTINGS, WAYPOINTS
 
-_NUM = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
 _SETTING = re.compile(rf"^\s*(sensor|b_arg)\s*:\s*([A-Za-z_]\w*)\(([^()]*)\)\s+({_NUM})\s*(?:#.*)?$")
 _BEHAVIOR = re.compile(r"^\s*behavior(?:_name)?\s*[:=]\s*([A-Za-z_]\w*)")
 _WPT = re.compile(rf"^\s*({_NUM})\s+({_NUM})\s*(?:#.*)?$")
@@ -63,6 +63,10 @@ def parse_mission_file(path: Path, deployment: str) -> tuple[pd.DataFrame, pd.Da
             settings.append(("" if m[1] == "sensor" else behavior, m[2], float(m[4]), m[3]))
         elif low.startswith(("sensor", "b_arg")):
             rej(n, "setting line is not 'name(units) value'")
+    if not wpts and not settings and not rejects and not behavior:
+        rejects.append({"mission": "", "source_file": str(path), "position": "file", "kind": "file",
+                        "reason": "empty file" if not text else "no waypoint list, setting or behavior: not a Slocum "
+                        f"mission file ({len(text)} characters)"})
     wp = pd.DataFrame({
         "deployment": deployment, "source_file": str(path), "index": np.arange(len(wpts), dtype=np.int32),
         "lat_deg": [w[0] for w in wpts], "lon_deg": [w[1] for w in wpts],

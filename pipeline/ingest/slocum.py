@@ -5,6 +5,13 @@ and read once with a single ``DBD.get`` of the sensors it has (raw DDMM position
 kept, so that the fix rules of :mod:`pipeline.ingest.build` can reject them with a reason).
 Files that cannot be read become rejects with the decoder's reason; files whose sensor-list
 cache is missing are collected (cache id -> files) for one :class:`MissingCacheError`.
+
+Records are validated here, where they are decoded (:func:`check_cycles`, :func:`_validate`):
+the file's cycle structure is walked (state bytes, the data they announce, then a ``d``
+separator or the ``X`` end marker), so a truncated file or one whose structure breaks keeps the
+cycles before the break and rejects the rest; a cycle whose ``m_present_time`` is not a time
+between 1990 and 2100, and a value of absurd magnitude (:data:`MAX_ABS_VALUE`), are rejects with
+the file and the cycle number. A header-only file is a file reject.
 """
 
 from __future__ import annotations
@@ -15,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pipeline.ingest.files import UNASSIGNED, CacheDir, is_science, mission_from_full_filename, mission_from_name
+from pipeline.ingest.files import TIME_RANGE_S, UNASSIGNED, CacheDir, is_science, mission_from_full_filename, mission_from_name
 
 
 #: engineering sensors read from flight files (.sbd .dbd .mbd and compressed); absent ones are NaN
@@ -27,6 +34,9 @@ ENG_SENSORS = (
 #: science sensors read from science files (.tbd .ebd .nbd and compressed)
 SCI_SENSORS = ("sci_water_pressure",)
 
+
+#: a sensor value of at least this magnitude (or infinite) is not a measurement
+MAX_ABS_VALUE = 1e30
 
 #: one sensor's values over a mission: (time_s, value, file index), time-sorted
 Series = tuple[np.ndarray, np.ndarray, np.ndarray]
@@ -92,13 +102,91 @@ def dbd_class(memo: dict[tuple[str, str], tuple[list, list]]) -> type:
     return SharedCacheDBD
 
 
-FileRead = tuple[dict[str, tuple[np.ndarray, np.ndarray]] | None, str, str | None, str | None]
+FileRead = tuple[dict[str, tuple[np.ndarray, np.ndarray]] | None, str, str | None, str | None, list[dict]]
+
+
+def check_cycles(data: bytes, start: int, n_state_bytes: int, byte_sizes: Sequence[int]) -> tuple[int, str | None]:
+    """Walk the data cycles of a decoded Slocum binary (``data``: its bytes, ``start``: where the
+    binary part begins, i.e. the 17-byte known cycle).
+
+    Returns
+    -------
+    (n_good, why)
+        The number of data cycles (0-based, the initial one included) that end where a ``d``
+        separator, the ``X`` end marker or the end of the file follows, and None; or, when the
+        walk stops early, why (truncated inside a cycle, or no separator after a cycle: the
+        structure is corrupt from there on). Linear in the file size.
+    """
+    from dbdreader._dbdreader import _build_chunk_lut
+
+    lut = _build_chunk_lut(n_state_bytes, len(byte_sizes), list(byte_sizes))
+    size, pos, n = len(data), start + 17, 0
+    if size < pos:
+        return 0, f"truncated inside the known cycle (file of {size} bytes)"
+    while pos < size:
+        if pos + n_state_bytes > size:
+            return n, f"truncated: the file ends inside the state bytes of cycle {n} (byte {pos} of {size})"
+        end = pos + n_state_bytes + sum(lut[b][data[pos + b]] for b in range(n_state_bytes))
+        if end > size:
+            return n, f"truncated: the file ends inside cycle {n} (it needs bytes {pos}..{end}, the file has {size})"
+        if end == size or data[end] == 0x58:  # end of file, or 'X': end of data
+            return n + 1, None
+        if data[end] != 0x64:  # 'd'
+            return n, (f"corrupt: no cycle separator after cycle {n} (byte {end} is {data[end]:#04x}, "
+                       "not 'd' or 'X'); the cycles from there on do not parse")
+        pos, n = end + 1, n + 1
+    return n, None
+
+
+def _file_bytes(name: str) -> bytes:
+    from dbdreader.decompress import Decompressor, is_compressed
+
+    if is_compressed(name):
+        with Decompressor(name) as d:
+            return d.decompress()
+    return Path(name).read_bytes()
+
+
+def _validate(path: Path, mission: str, t: np.ndarray, cols: dict[str, np.ndarray], skip: int, n_good: int,
+              broken: str | None) -> tuple[dict[str, tuple[np.ndarray, np.ndarray]], list[dict]]:
+    """Per-cycle arrays (``t``: m_present_time of each cycle read, ``cols``: the sensors' values,
+    NaN where not updated; row i is cycle i + ``skip``) -> each sensor's (time_s, value) updates
+    of the valid cycles, and a reject dict per rejected cycle (structure, time, value)."""
+    cycle = np.arange(len(t)) + skip
+    rejects: list[dict] = []
+
+    def rej(c: int, why: str) -> None:
+        rejects.append({"mission": mission, "source_file": str(path), "position": f"cycle {c}", "kind": "record",
+                        "reason": why})
+
+    lo, hi = TIME_RANGE_S
+    parsed = cycle < n_good
+    t_ok = np.isfinite(t) & (t >= lo) & (t < hi)
+    bad_value = {name: (np.isinf(v) | (np.abs(np.nan_to_num(v)) >= MAX_ABS_VALUE)) & parsed & t_ok
+                 for name, v in cols.items()}
+    for i in np.flatnonzero(~parsed):
+        rej(int(cycle[i]), broken or "beyond the parsed cycles")
+    for i in np.flatnonzero(parsed & ~t_ok):
+        rej(int(cycle[i]), f"m_present_time {t[i]!r} s is not a time between 1990 and 2100 (corrupt record)")
+    for i in np.flatnonzero(np.logical_or.reduce([b for b in bad_value.values()] or [np.zeros(len(t), bool)])):
+        names = ", ".join(f"{n} = {cols[n][i]:g}" for n, b in bad_value.items() if b[i])
+        rej(int(cycle[i]), f"{names}: not a value a sensor records (|value| >= {MAX_ABS_VALUE:g}); value dropped")
+    if skip and n_good == skip and len(t) == 0:
+        rej(0, "the only data cycle is the initial one, which repeats the previous file's last values "
+               "(skipped, as dbdreader does): no new records")
+    if broken and n_good > 0 and not (~parsed).any():  # the partial last cycle was not decoded at all
+        rej(n_good, broken)
+    out = {}
+    for name, v in cols.items():
+        keep = parsed & t_ok & np.isfinite(v) & ~bad_value[name]
+        out[name] = (t[keep], v[keep])
+    return out, rejects
 
 
 def read_one(path: Path, cache_dir: Path, dbd_cls: type | None = None) -> FileRead:
-    """Read one binary with the caches of ``cache_dir`` (``dbd_cls``: a :func:`dbd_class`, else
-    plain dbdreader.DBD). Returns ({sensor: (time_s, value)} or None, mission, missing cache
-    file name or None, reject reason or None)."""
+    """Read and validate one binary with the caches of ``cache_dir`` (``dbd_cls``: a
+    :func:`dbd_class`, else plain dbdreader.DBD). Returns ({sensor: (time_s, value)} or None,
+    mission, missing cache file name or None, file reject reason or None, record rejects)."""
     import dbdreader
 
     mission = mission_from_name(path)
@@ -107,28 +195,35 @@ def read_one(path: Path, cache_dir: Path, dbd_cls: type | None = None) -> FileRe
     except dbdreader.DbdError as exc:
         if exc.value == dbdreader.DBD_ERROR_CACHE_NOT_FOUND:
             cid = next(iter(exc.data.missing_cache_files))
-            return None, mission or UNASSIGNED, f"{cid}.cac", f"sensor-list cache {cid}.cac not found"
-        return None, mission or UNASSIGNED, None, f"dbdreader: {str(exc).strip() or exc.value}"
+            return None, mission or UNASSIGNED, f"{cid}.cac", f"sensor-list cache {cid}.cac not found", []
+        return None, mission or UNASSIGNED, None, f"dbdreader: {str(exc).strip() or exc.value}", []
     except Exception as exc:  # truncated / garbage files fail inside the decoder
-        return None, mission or UNASSIGNED, None, f"unreadable ({type(exc).__name__}: {exc})"
+        return None, mission or UNASSIGNED, None, f"unreadable ({type(exc).__name__}: {exc})", []
     mission = mission or mission_from_full_filename(dbd.headerInfo.get("full_filename", "")) or UNASSIGNED
     wanted = SCI_SENSORS if is_science(path) else ENG_SENSORS
     present = [s for s in wanted if s in dbd.parameterNames]
-    if not present:
-        return {}, mission, None, None
     try:
-        got = dbd.get(*present, decimalLatLon=False, discardBadLatLon=False)
+        n_good, broken = check_cycles(_file_bytes(dbd.filename), dbd.fp_binary_start, dbd.n_state_bytes,
+                                      dbd.byteSizes)
+        if n_good == 0:
+            return None, mission, None, f"header only: no data cycle after the header ({broken or 'empty body'})", []
+        if not present:
+            return {}, mission, None, None, []
+        got = dbd.get(*present, decimalLatLon=False, discardBadLatLon=False, return_nans=True)
     except dbdreader.DbdError as exc:
         if exc.value == dbdreader.DBD_ERROR_NO_DATA_TO_INTERPOLATE_TO:
-            return {}, mission, None, None
-        return None, mission, None, f"dbdreader: {str(exc).strip() or exc.value}"
+            return {}, mission, None, None, []
+        return None, mission, None, f"dbdreader: {str(exc).strip() or exc.value}", []
     except Exception as exc:
-        return None, mission, None, f"unreadable data ({type(exc).__name__}: {exc})"
+        return None, mission, None, f"unreadable data ({type(exc).__name__}: {exc})", []
     finally:
         dbd.close()
     if len(present) == 1:
         got = [got]
-    return dict(zip(present, got)), mission, None, None
+    t = np.asarray(got[0][0], float)
+    cols = {name: np.asarray(v, float) for name, (_, v) in zip(present, got)}
+    series, rejects = _validate(path, mission, t, cols, 1 if dbd.skip_initial_line else 0, n_good, broken)
+    return series, mission, None, None, rejects
 
 
 def read_binaries(paths: Sequence[Path], cache: CacheDir) -> SlocumRead:
@@ -138,7 +233,8 @@ def read_binaries(paths: Sequence[Path], cache: CacheDir) -> SlocumRead:
     out = SlocumRead()
     dbd_cls = dbd_class({})
     results = [read_one(p, cache.path, dbd_cls) for p in paths]
-    for path, (cols, mission, missing, reason) in zip(paths, results):
+    for path, (cols, mission, missing, reason, record_rejects) in zip(paths, results):
+        out.rejects += record_rejects
         if missing is not None:
             out.missing.setdefault(missing, []).append(str(path))
         if cols is None:
