@@ -77,7 +77,7 @@ def main() -> None:
         noop_s, noop_mem, _ = timed_run(args)
         from pipeline.ingest import group_by_mission
 
-        groups = group_by_mission([out / "_generated" / "demo" / "archive"])
+        groups = group_by_mission([out / "_generated" / "seed-20090420" / "demo" / "archive"])
         target = missions[0]
         perturb_fix(next(p for p in sorted(groups[target]) if p.suffix == ".log"))
         one_s, one_mem, one_text = timed_run(args)

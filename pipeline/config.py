@@ -15,10 +15,16 @@ from pipeline.types import OceanKind, OceanLocation, OnboardForm
 MAX_WAYPOINT_RANGE_M = 50_000.0
 
 
-def _positive(name: str, value: float, *, allow_zero: bool = False) -> None:
-    ok = value >= 0 if allow_zero else value > 0
+def _positive(name: str, value: float, *, allow_zero: bool = False, most: float = 1e12) -> None:
+    """``value`` > 0 (``allow_zero``: >= 0) and at most ``most`` (a finite, plausible number)."""
+    ok = (value >= 0 if allow_zero else value > 0) and value <= most
     if not ok:
-        raise ConfigError(f"{name} must be {'>= 0' if allow_zero else '> 0'}, got {value!r}")
+        raise ConfigError(f"{name} must be {'>= 0' if allow_zero else '> 0'} and <= {most:g}, got {value!r}")
+
+
+def _between(name: str, value: float, lo: float, hi: float, unit: str) -> None:
+    if not lo <= value <= hi:
+        raise ConfigError(f"{name} must be in [{lo:g}, {hi:g}] {unit}, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -42,14 +48,16 @@ class UkfNoise:
     v0_var_mps2: float = 1e-10
 
     def __post_init__(self) -> None:
-        for k in ("heading_rms_deg", "roll_pitch_rms_deg", "attitude_rate_hz", "depth_rms_m",
-                  "pressure_rate_hz", "q_q_rad2_per_s"):
-            _positive(f"ukf.{k}", getattr(self, k))
-        _positive("ukf.v0_var_mps2", self.v0_var_mps2, allow_zero=True)
+        for k, most in (("heading_rms_deg", 180.0), ("roll_pitch_rms_deg", 90.0), ("depth_rms_m", 1000.0),
+                        ("q_q_rad2_per_s", 1.0)):
+            _positive(f"ukf.{k}", getattr(self, k), most=most)
+        for k in ("attitude_rate_hz", "pressure_rate_hz"):  # the filter steps at these rates
+            _between(f"ukf.{k}", getattr(self, k), 1e-3, 100.0, "Hz")
+        _positive("ukf.v0_var_mps2", self.v0_var_mps2, allow_zero=True, most=1.0)
         if len(self.q_v_mps2_per_s) != 3:
             raise ConfigError(f"ukf.q_v_mps2_per_s needs 3 values (body x, y, z), got {self.q_v_mps2_per_s!r}")
         for q in self.q_v_mps2_per_s:
-            _positive("ukf.q_v_mps2_per_s", q, allow_zero=True)
+            _positive("ukf.q_v_mps2_per_s", q, allow_zero=True, most=1.0)
 
 
 @dataclass(frozen=True)
@@ -76,19 +84,27 @@ class ReplayParams:
     ukf: UkfNoise = field(default_factory=UkfNoise)
 
     def __post_init__(self) -> None:
-        _positive("replay.speed_mps", self.speed_mps)
+        _positive("replay.speed_mps", self.speed_mps, most=5.0)
         if not 0.0 < self.pitch_deg < 90.0:
             raise ConfigError(f"replay.pitch_deg must be in (0, 90) degrees, got {self.pitch_deg!r}")
-        _positive("replay.default_max_depth_m", self.default_max_depth_m)
-        _positive("replay.tolerance_m", self.tolerance_m)
-        _positive("replay.time_step_s", self.time_step_s)
-        if self.max_iterations < 1:
-            raise ConfigError(f"replay.max_iterations must be >= 1, got {self.max_iterations!r}")
+        _positive("replay.default_max_depth_m", self.default_max_depth_m, most=11_000.0)
+        _positive("replay.tolerance_m", self.tolerance_m, most=100_000.0)
+        # a flight of days at a step under 0.1 s would not fit in memory; over 10 min misses the yos
+        _between("replay.time_step_s", self.time_step_s, 0.1, 600.0, "s")
+        if not 1 <= self.max_iterations <= 1000:
+            raise ConfigError(f"replay.max_iterations must be in [1, 1000], got {self.max_iterations!r}")
         if self.onboard_form not in ("firmware", "exact"):
             raise ConfigError(f"replay.onboard_form must be 'firmware' or 'exact', got {self.onboard_form!r}")
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
+
+
+#: keys of a synthetic source's options (``[ocean.synthetic]``): the field (pipeline.ocean.zoo
+#: ``from_options``), how far the generated box and times reach beyond the mission's, and the
+#: ROMS generator's grid options (pipeline.ocean.generator ``write_roms``)
+SYNTHETIC_KEYS = ("field", "params", "seed", "margin_deg", "time_pad_h", "resolution_m", "n_levels", "vtransform",
+                  "vstretching", "angle_deg", "angle_spread_deg")
 
 
 @dataclass(frozen=True)
@@ -108,6 +124,13 @@ class OceanSourceSpec:
     template_step_h: float = 1.0
     margin_deg: float = 0.05
     synthetic: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        extra = sorted(set(self.synthetic) - set(SYNTHETIC_KEYS))
+        if extra:
+            raise ConfigError(f"ocean.synthetic: unknown key(s) {', '.join(extra)}; allowed: {', '.join(SYNTHETIC_KEYS)}")
+        _positive("ocean.template_step_h", self.template_step_h, most=24.0 * 366)
+        _positive("ocean.margin_deg", self.margin_deg, allow_zero=True, most=10.0)
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)

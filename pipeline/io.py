@@ -38,6 +38,16 @@ def atomic_path(final: str | os.PathLike) -> Iterator[Path]:
         tmp_path.unlink(missing_ok=True)
 
 
+def remove_stale_tmp(folder: str | os.PathLike) -> list[Path]:
+    """Delete the temporary files :func:`atomic_path` leaves when its process is killed mid-write
+    (``.<name>.<random>.tmp``) anywhere under ``folder``; returns them. Call it only while holding
+    the lock of whoever writes there (no write can be in progress)."""
+    found = sorted(p for p in Path(folder).rglob(".*.tmp") if p.is_file()) if Path(folder).is_dir() else []
+    for p in found:
+        p.unlink(missing_ok=True)
+    return found
+
+
 def write_table(df: pd.DataFrame, path: str | os.PathLike, schema: pa.Schema) -> Path:
     """Write ``df`` as Parquet with exactly ``schema`` (columns in schema order), atomically."""
     missing = [n for n in schema.names if n not in df.columns]

@@ -27,6 +27,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--workers", type=int, default=None, help="workers of threads/local (default: CPU count)")
     p.add_argument("--wait", type=float, default=0.0, metavar="SECONDS",
                    help="wait this long for another run holding a deployment's lock (default: refuse at once)")
+    p.add_argument("--dashboard", action="store_true",
+                   help="serve the local dask cluster's dashboard on 127.0.0.1:8787 (default: none)")
     p.set_defaults(func=_run)
 
 
@@ -35,6 +37,6 @@ def _run(args: argparse.Namespace) -> int:
 
     missions = [m for m in args.missions.split(",") if m] if args.missions else None
     summary = run(args.descriptors, out=args.out, scheduler=args.scheduler, missions=missions,
-                  lock_wait_s=args.wait, n_workers=args.workers)
+                  lock_wait_s=args.wait, n_workers=args.workers, dashboard=args.dashboard)
     print(summary.render(), file=sys.stdout)
     return 0 if summary.ok else 1

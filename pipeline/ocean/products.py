@@ -10,7 +10,7 @@ import xarray as xr
 from pipeline.errors import ConfigError
 from pipeline.ocean.base import LEVELS_CUT_ATTR
 from pipeline.ocean.gridded import GriddedReader, Levels, Snapshot
-from pipeline.ocean.roms import decode_times
+from pipeline.ocean.roms import decode_times, velocity_scale
 from pipeline.ocean.sampler import CurvilinearGrid
 
 #: values at or beyond this magnitude (m/s) are fill values (-9999, 1e37, ...)
@@ -63,6 +63,7 @@ def open_product(ds: xr.Dataset, name: str, kind: str = "depth_level", options: 
     if set(order) != set(u_var.dims) or len(spatial) != 2:
         raise ConfigError(f"{where}: {un} has dims {u_var.dims}; expected (time, [depth,] y, x)")
     assumed: dict = {}
+    scale = {var.name: velocity_scale(var, where, assumed) for var in (u_var, v_var)}
     vertical = None
     flip = False
     if ddim is not None and ds.sizes[ddim] > 1:
@@ -84,6 +85,7 @@ def open_product(ds: xr.Dataset, name: str, kind: str = "depth_level", options: 
             a = a[:, ::-1] if flip else a
             if ddim is not None and vertical is None:
                 a = a[:, 0]
+            a = a * scale[var.name]
             out.append(np.where(np.abs(a) < _FILL_ABOVE_MPS, a, np.nan))
         return [Snapshot(out[0][n], out[1][n], np.zeros(lat.shape)) for n in range(k1 - k0)]
 

@@ -33,18 +33,70 @@ log = get_logger(__name__)
 _UV_NAMES = (("u", "v"), ("u_sur", "v_sur"), ("u_surface", "v_surface"), ("ubar", "vbar"))
 
 
+#: the time units a CF time variable may count in
+_TIME_STEPS = ("microseconds", "milliseconds", "seconds", "second", "secs", "sec", "s", "minutes", "minute",
+               "mins", "min", "hours", "hour", "hrs", "hr", "h", "days", "day", "d")
+#: decoded model times must lie in this range (UTC)
+_TIME_RANGE = (np.datetime64("1900-01-01", "ns"), np.datetime64("2200-01-01", "ns"))
+#: u/v ``units`` attribute (lower case, spaces collapsed) -> factor to m/s
+VELOCITY_UNITS = {
+    **dict.fromkeys(("m s-1", "m/s", "m s^-1", "m.s-1", "m s**-1", "meter second-1", "meters second-1",
+                     "meter/second", "meters/second", "metre second-1", "metres second-1", "meter s-1",
+                     "meters per second", "metres per second"), 1.0),
+    **dict.fromkeys(("cm s-1", "cm/s", "cm s^-1", "cm.s-1", "centimeter second-1", "centimeters second-1",
+                     "centimeters/second", "centimetre second-1", "centimeters per second"), 0.01),
+    **dict.fromkeys(("knots", "knot", "kt", "kts", "kn"), 1852.0 / 3600.0),
+}
+
+
+def velocity_scale(var: xr.DataArray, where: str, assumed: dict) -> float:
+    """Factor taking a current variable to m/s, from its ``units`` attribute (m/s, cm/s, knots).
+
+    A variable without ``units`` is taken as m/s and says so in ``assumed``; units that are not
+    a speed this reader knows raise ConfigError (nothing is guessed silently).
+    """
+    raw = var.attrs.get("units")
+    if raw is None:
+        assumed[f"{var.name}_units"] = "m s-1 (no units attribute in the file)"
+        return 1.0
+    key = " ".join(str(raw).lower().split())
+    if key not in VELOCITY_UNITS:
+        raise ConfigError(f"{where}: {var.name} has units {raw!r}, not a speed this reader knows (m s-1, cm s-1, "
+                          "knots); fix the file's attribute")
+    return VELOCITY_UNITS[key]
+
+
 def decode_times(var: xr.DataArray, where: str) -> np.ndarray:
-    """Decode a CF time variable (numbers + ``units`` + ``calendar``) to datetime64[ns] UTC."""
+    """Decode a CF time variable (numbers + ``units`` + ``calendar``) to datetime64[ns] UTC.
+
+    Raises ConfigError naming the file and the variable for units that are not ``<step> since
+    <date>``, values that are not finite, and times that do not decode or lie outside 1900..2200.
+    """
     if np.issubdtype(var.dtype, np.datetime64):
         return var.values.astype("datetime64[ns]")
     units = var.attrs.get("units") or var.encoding.get("units")
     if not units or " since " not in units:
         raise ConfigError(f"{where}: time variable {var.name!r} has no 'units' like 'seconds since 1970-01-01'; "
                           "fix the file's attributes")
+    step = str(units).split(" since ", 1)[0].strip().lower()
+    if step not in _TIME_STEPS:
+        raise ConfigError(f"{where}: time variable {var.name!r} counts in {step!r} ({units!r}); expected seconds, "
+                          "minutes, hours or days since a date")
     calendar = var.attrs.get("calendar") or var.encoding.get("calendar") or "standard"
-    dates = cftime.num2date(np.asarray(var.values, float), units, calendar, only_use_cftime_datetimes=False,
-                            only_use_python_datetimes=True)
-    return np.array([np.datetime64(d.replace(tzinfo=None), "ns") for d in np.atleast_1d(dates)])
+    values = np.asarray(var.values, float)
+    if not np.isfinite(values).all():
+        raise ConfigError(f"{where}: time variable {var.name!r} holds values that are not finite")
+    try:
+        dates = cftime.num2date(values, units, calendar, only_use_cftime_datetimes=False,
+                                only_use_python_datetimes=True)
+        out = np.array([np.datetime64(d.replace(tzinfo=None), "ns") for d in np.atleast_1d(dates)])
+    except (ValueError, OverflowError, TypeError, AttributeError) as exc:
+        raise ConfigError(f"{where}: time variable {var.name!r} ({units!r}, calendar {calendar!r}) does not decode "
+                          f"to dates ({type(exc).__name__}: {exc})") from None
+    if out.size and (out.min() < _TIME_RANGE[0] or out.max() >= _TIME_RANGE[1]):
+        raise ConfigError(f"{where}: time variable {var.name!r} ({units!r}) decodes to {out.min()}..{out.max()}, "
+                          "outside 1900..2200; fix its values or units")
+    return out
 
 
 def grid_angle_rad(lat_deg: np.ndarray, lon_deg: np.ndarray) -> np.ndarray:
@@ -119,6 +171,7 @@ def open_roms(ds: xr.Dataset, name: str, options: dict | None = None) -> Gridded
             raise ConfigError(f"{where}: no u/v currents found (tried {_UV_NAMES}); pass options u=..., v=...")
         uname, vname = pair
     u_var, v_var = ds[uname], ds[vname]
+    u_scale, v_scale = (np.float32(velocity_scale(x, where, assumed)) for x in (u_var, v_var))
     if u_var.shape[-2:] != (ny, nx - 1) or v_var.shape[-2:] != (ny - 1, nx):
         raise ConfigError(f"{where}: {uname}{u_var.shape} / {vname}{v_var.shape} are not on the C-grid of "
                           f"rho {lat.shape} (u: eta_rho x xi_rho-1, v: eta_rho-1 x xi_rho)")
@@ -153,8 +206,8 @@ def open_roms(ds: xr.Dataset, name: str, options: dict | None = None) -> Gridded
     def load(k0: int, k1: int) -> list[Snapshot]:
         sl = {time_dim: slice(k0, k1)}
         # float32 (the files' precision) keeps the cache and the reads small
-        u = np.where(mask_u, np.asarray(u_var.isel(sl).values, np.float32), np.float32(0))
-        v = np.where(mask_v, np.asarray(v_var.isel(sl).values, np.float32), np.float32(0))
+        u = np.where(mask_u, np.asarray(u_var.isel(sl).values, np.float32) * u_scale, np.float32(0))
+        v = np.where(mask_v, np.asarray(v_var.isel(sl).values, np.float32) * v_scale, np.float32(0))
         ur = np.full(u.shape[:-1] + (nx,), np.nan, np.float32)
         vr = np.full(v.shape[:-2] + (ny, nx), np.nan, np.float32)
         ur[..., 1:-1] = 0.5 * (u[..., :-1] + u[..., 1:])

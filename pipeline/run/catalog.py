@@ -22,11 +22,14 @@ Keys (relative paths resolve against the descriptor's directory)::
     [replay]                           # pipeline.config.ReplayParams fields
     [ukf]                              # pipeline.config.UkfNoise fields
 
-Allowed roots: paths that are read (archive, cache_dirs, ocean files, scenario) must lie under
-the descriptor's directory, the project root or ``<project>/../shared`` (the read-only data);
-paths that are written (output, ocean_cache_dir) under the descriptor's directory or the project
-root. Symbolic links are resolved before the check. ``--out`` on the command line is the user's
-explicit choice and is not restricted.
+Paths: what is read (archive, cache_dirs, ocean files, scenario) may lie anywhere the user names
+(absolute, or relative to the descriptor). Only writes are confined: ``output`` under the
+descriptor's directory or the project root (``--out`` on the command line is the user's explicit
+choice and is not restricted), ``ocean_cache_dir`` under the output root; and an output that
+overlaps an input (the deployment's folder or cache inside an archive, cache or ocean folder,
+or an input inside the deployment's folder) is refused (:func:`check_overlap`). Symbolic links are
+resolved before the checks; a local ``template`` ocean path is checked again after expansion
+(:func:`pipeline.ocean.fetch`).
 """
 
 from __future__ import annotations
@@ -40,13 +43,12 @@ from pathlib import Path
 from typing import Any, get_args
 
 from pipeline import PROJECT_ROOT
-from pipeline.config import OceanSourceSpec, ReplayParams, UkfNoise
+from pipeline.config import SYNTHETIC_KEYS, OceanSourceSpec, ReplayParams, UkfNoise
 from pipeline.errors import ConfigError
 from pipeline.types import OceanKind, OceanLocation
 
 #: the project root (the folder holding ``pipeline/``)
 ROOT = PROJECT_ROOT
-SHARED = (ROOT.parent / "shared").resolve()
 SCENARIOS = ROOT / "catalog" / "scenarios"
 TOP_KEYS = ("name", "description", "gliders", "archive", "cache_dirs", "output", "ocean_cache_dir",
             "simulate", "ocean", "replay", "ukf")
@@ -92,19 +94,56 @@ class Deployment:
 
     @property
     def generated_dir(self) -> Path:
-        """Where :func:`pipeline.sim.simulate` writes (``<output>/_generated``)."""
-        return self.output_dir / "_generated"
+        """Where :func:`pipeline.sim.simulate` writes (``<output>/_generated/seed-<seed>``, which
+        holds ``<scenario>/``): a generated archive is named by its scenario and seed, so two
+        descriptors share one only when they would generate the same files."""
+        return generated_root(self.output_dir, self.simulate.seed if self.simulate else None)
 
     def with_output(self, out: Path) -> Deployment:
-        """The same deployment written under ``out`` (generated inputs move with it)."""
+        """The same deployment written under ``out`` (generated inputs move with it).
+
+        Raises
+        ------
+        ConfigError
+            When the new output overlaps an input (:func:`check_overlap`).
+        """
         out = Path(out).resolve()
         if self.simulate is None:
-            return dataclasses.replace(self, output_dir=out)
+            return check_overlap(dataclasses.replace(self, output_dir=out))
         old = str(self.generated_dir)
-        new = str(out / "_generated")
+        new = str(generated_root(out, self.simulate.seed))
         archive = tuple(Path(str(p).replace(old, new, 1)) for p in self.archive)
         ocean = dataclasses.replace(self.ocean, path=self.ocean.path.replace(old, new, 1))
-        return dataclasses.replace(self, output_dir=out, archive=archive, ocean=ocean)
+        return check_overlap(dataclasses.replace(self, output_dir=out, archive=archive, ocean=ocean))
+
+
+def _read_paths(dep: Deployment) -> list[Path]:
+    """The local folders and files a deployment reads (a glob / template: its fixed folder)."""
+    paths = list(dep.archive) + list(dep.cache_dirs)
+    if dep.ocean.location in ("file", "directory"):
+        paths.append(Path(dep.ocean.path))
+    elif dep.ocean.location in ("glob", "template") and "://" not in dep.ocean.path:
+        head = dep.ocean.path.split("{", 1)[0].split("*", 1)[0]
+        paths.append(Path(head if head.endswith("/") else os.path.dirname(head)))
+    return [Path(os.path.realpath(p)) for p in paths]
+
+
+def check_overlap(dep: Deployment) -> Deployment:
+    """``dep`` unchanged, or a ConfigError when what it writes (its deployment folder, its ocean
+    cache) lies inside what it reads, or what it reads lies inside its deployment folder."""
+    written = {"output": Path(os.path.realpath(dep.deployment_dir)),
+               "ocean_cache_dir": Path(os.path.realpath(dep.ocean_cache))}
+    for r in _read_paths(dep):
+        for what, w in written.items():
+            if w.is_relative_to(r) or r.is_relative_to(w):
+                raise ConfigError(f"{dep.descriptor}: {what} {w} overlaps the input {r}: outputs would be written "
+                                  "into the data (or the data read from the outputs); write elsewhere (output / --out)")
+    return dep
+
+
+def generated_root(output: Path, seed: int | None) -> Path:
+    """``<output>/_generated/seed-<seed>``: the folder :func:`pipeline.sim.simulate` is given."""
+    return output / "_generated" / (f"seed-{seed}" if seed is not None else "")
 
 
 class _Ctx:
@@ -117,16 +156,18 @@ class _Ctx:
     def fail(self, key: str, problem: str) -> ConfigError:
         return ConfigError(f"{self.path}: key '{key}': {problem}")
 
-    def path_of(self, key: str, value: Any, *, write: bool = False, must_exist: bool = True,
+    def path_of(self, key: str, value: Any, *, write: bool | list[Path] = False, must_exist: bool = True,
                 kind: str = "path") -> Path:
+        """An absolute path from a descriptor value; ``write``: it must lie under the descriptor's
+        folder or the project root (or under the given roots)."""
         if not isinstance(value, str) or not value:
             raise self.fail(key, f"expected a {kind} (a non-empty string), got {value!r}")
         p = Path(value).expanduser()
         p = (p if p.is_absolute() else self.base / p).resolve()
-        roots = [self.base.resolve(), ROOT] + ([] if write else [SHARED])
-        if not any(p.is_relative_to(r) for r in roots):
-            raise self.fail(key, f"{p} lies outside the allowed roots {', '.join(map(str, roots))}; "
-                                 "move the data under one of them (or link it there)")
+        roots = write if isinstance(write, list) else [self.base.resolve(), ROOT]
+        if write and not any(p.is_relative_to(r) for r in roots):
+            raise self.fail(key, f"{p} lies outside the allowed roots {', '.join(map(str, roots))} of what is "
+                                 "written; write under one of them")
         if must_exist and not p.exists():
             raise self.fail(key, f"{p} does not exist; fix the path (relative paths start at {self.base})")
         return p
@@ -222,6 +263,7 @@ def _ocean(ctx: _Ctx, table: Any, name: str, generated: Path | None) -> OceanSou
     if "synthetic" in table:
         if loc != "synthetic" or not isinstance(table["synthetic"], dict):
             raise ctx.fail("ocean.synthetic", "expected a table of generator options, only with location = 'synthetic'")
+        ctx.unknown("ocean.synthetic.", table["synthetic"], SYNTHETIC_KEYS)
         kw["synthetic"] = dict(table["synthetic"])
     path = table.get("path", "")
     if loc in ("file", "directory", "glob"):
@@ -245,7 +287,10 @@ def _ocean(ctx: _Ctx, table: Any, name: str, generated: Path | None) -> OceanSou
     elif path:
         raise ctx.fail("ocean.path", "a synthetic source has no path; put generator options in [ocean.synthetic]")
     kw["path"] = path
-    return OceanSourceSpec(**kw)
+    try:
+        return OceanSourceSpec(**kw)
+    except ConfigError as exc:
+        raise ConfigError(f"{ctx.path}: {exc}") from None
 
 
 def load_descriptor(path: Path) -> Deployment:
@@ -286,7 +331,7 @@ def load_descriptor(path: Path) -> Deployment:
         raise ctx.fail("description", f"expected a string, got {description!r}")
     output = ctx.path_of("output", doc["output"], write=True, must_exist=False) if "output" in doc else ROOT / "out"
     simulate = _simulate(ctx, doc["simulate"]) if "simulate" in doc else None
-    generated = output / "_generated" / simulate.scenario if simulate else None
+    generated = generated_root(output, simulate.seed) / simulate.scenario if simulate else None
     if "archive" in doc:
         archive = ctx.paths("archive", doc["archive"], must_exist=simulate is None)
     elif generated is not None:
@@ -297,7 +342,7 @@ def load_descriptor(path: Path) -> Deployment:
     for i, c in enumerate(cache_dirs):
         if not c.is_dir():
             raise ctx.fail(f"cache_dirs[{i}]", f"{c} is not a folder")
-    ocean_cache = (ctx.path_of("ocean_cache_dir", doc["ocean_cache_dir"], write=True, must_exist=False)
+    ocean_cache = (ctx.path_of("ocean_cache_dir", doc["ocean_cache_dir"], write=[output], must_exist=False)
                    if "ocean_cache_dir" in doc else None)
     ukf_kw = _params(ctx, "ukf", doc.get("ukf", {}), UkfNoise)
     replay_kw = _params(ctx, "replay", doc.get("replay", {}), ReplayParams, skip=("ukf",))
@@ -305,12 +350,12 @@ def load_descriptor(path: Path) -> Deployment:
         replay = ReplayParams(**replay_kw, ukf=UkfNoise(**ukf_kw))
     except ConfigError as exc:
         raise ConfigError(f"{path}: {exc}") from None
-    return Deployment(
+    return check_overlap(Deployment(
         name=name, descriptor=path, archive=archive, ocean=_ocean(ctx, doc.get("ocean"), name, generated),
         replay=replay, gliders=ctx.strings("gliders", doc["gliders"]) if "gliders" in doc else (),
         cache_dirs=cache_dirs, output_dir=output, ocean_cache_dir=ocean_cache, simulate=simulate,
         description=description,
-    )
+    ))
 
 
 def find_descriptors(paths: list[Path]) -> list[Path]:

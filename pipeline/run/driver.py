@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from pipeline.errors import PipelineError
+from pipeline.io import remove_stale_tmp
 from pipeline.log import get_logger, progress
 from pipeline.run import stages
 from pipeline.run.catalog import Deployment, find_descriptors, load_descriptor
@@ -141,6 +142,8 @@ class _DeploymentRun:
                 res: stages.TaskResult = fut.result()
             except Exception as exc:  # the worker died or could not run the task
                 res = stages.TaskResult(stage, m, 0.0, error=stages.describe(exc))
+            if hasattr(fut, "release"):  # dask: the cluster may forget the task now
+                fut.release()
             outputs = stages.outputs(stage, self.dep, m) if res.ok else []
             self.manifest.record(m, stage, planned, outputs, self.hashes, seconds=res.seconds, error=res.error,
                                  info=res.info)
@@ -151,7 +154,10 @@ class _DeploymentRun:
                 self.summary.failed[m] = f"{stage}: {res.error}"
                 log.error("%s %s %s failed: %s", self.dep.name, m, stage, res.error)
         self.hashes.save()
-        if pending:
+        n_run = len(pending)
+        pending.clear()  # no future is held past this point: recycling the cluster loses nothing
+        del futures, done
+        if n_run:
             self.executor.recycle()  # memory stays bounded by the largest mission, not their number
             self._timed(stage, t0)
         return [m for m in missions if m in good]
@@ -216,6 +222,11 @@ def run_one(dep: Deployment, executor: Executor, missions: Collection[str] | Non
     summary = DeploymentSummary(dep.name, str(dep.descriptor))
     try:
         with deployment_lock(dep.deployment_dir, wait_s=lock_wait_s):
+            for folder in (dep.deployment_dir, dep.generated_dir if dep.simulate else None):
+                stale = remove_stale_tmp(folder) if folder else []
+                if stale:
+                    log.warning("%s: removed %d temporary file(s) an interrupted run left under %s",
+                                dep.name, len(stale), folder)
             _DeploymentRun(dep, executor, missions, summary, strict).run()
     except PipelineError as exc:
         summary.error = str(exc)
@@ -224,7 +235,7 @@ def run_one(dep: Deployment, executor: Executor, missions: Collection[str] | Non
 
 def run(descriptors: Sequence[Path | Deployment], out: Path | None = None, scheduler: str | None = None,
         missions: Collection[str] | None = None, *, lock_wait_s: float = 0.0,
-        n_workers: int | None = None) -> RunSummary:
+        n_workers: int | None = None, dashboard: bool = False) -> RunSummary:
     """Run every stage of every deployment.
 
     Parameters
@@ -242,6 +253,8 @@ def run(descriptors: Sequence[Path | Deployment], out: Path | None = None, sched
         Seconds to wait for another run holding a deployment's lock (0: refuse at once).
     n_workers : int, optional
         Workers of the ``threads`` / ``local`` executors (default: the CPU count).
+    dashboard : bool
+        Serve the ``local`` cluster's dask dashboard (on 127.0.0.1:8787; default: none).
 
     Returns
     -------
@@ -257,7 +270,7 @@ def run(descriptors: Sequence[Path | Deployment], out: Path | None = None, sched
             items += [d] if isinstance(d, Deployment) else find_descriptors([Path(d)])
         except PipelineError as exc:
             summary.deployments.append(DeploymentSummary(Path(d).stem, str(d), error=str(exc)))
-    with Executor(scheduler, n_workers) as executor:
+    with Executor(scheduler, n_workers, dashboard=dashboard) as executor:
         for item in items:
             try:
                 dep = item if isinstance(item, Deployment) else load_descriptor(item)

@@ -11,6 +11,14 @@ a re-run after one mission changed starts no cluster). Workers of
 a ``tcp://`` cluster must see the same file system paths as the driver, have this package
 installed, and run one thread each (``dask worker --nthreads 1``: the stages read NetCDF through
 HDF5, which is not thread-safe; the ``local`` cluster is made that way).
+
+Reliability: the ``local`` cluster listens on 127.0.0.1 only, over TLS with credentials made for
+this run (``security=True``: another local user cannot submit code to it), serves no dashboard
+unless asked (``dashboard=True``), and is closed with the executor. Memory is bounded by
+replacing the whole cluster between stages (:meth:`Executor.recycle`), never by restarting
+workers while futures are held, so no finished task is lost and recomputed. Every wait has a
+timeout: :meth:`Executor.as_completed` polls, and a cluster that has had no worker for
+:data:`LOST_AFTER_S` seconds fails the tasks it still holds, naming them.
 """
 
 from __future__ import annotations
@@ -18,12 +26,13 @@ from __future__ import annotations
 import concurrent.futures as cf
 import logging
 import os
+import time
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
 import dask
 
-from pipeline.errors import ConfigError
+from pipeline.errors import ConfigError, PipelineError
 from pipeline.log import get_logger
 
 log = get_logger(__name__)
@@ -37,12 +46,12 @@ RECYCLE_RSS_BYTES = 640 * 2**20
 #: the same between deployments: a worker that ran a replay (caches of the UKF's depth nodes,
 #: numba's compiled kernels) starts the next deployment afresh
 RECYCLE_DEPLOYMENT_RSS_BYTES = 384 * 2**20
-
-
-def _rss_bytes() -> int:
-    import psutil
-
-    return psutil.Process().memory_info().rss
+#: how often a wait for tasks looks at the cluster's health (s)
+POLL_S = 5.0
+#: a cluster without any worker for this long has lost the tasks it holds (s)
+LOST_AFTER_S = 60.0
+#: starting, querying and closing the cluster (s)
+CLUSTER_TIMEOUT_S = 60.0
 
 
 def resolve_scheduler(scheduler: str | None) -> str:
@@ -65,6 +74,16 @@ class _Deferred:
         return self._value
 
 
+class _Lost:
+    """A task the cluster lost (no worker came back): its result raises, naming why."""
+
+    def __init__(self, why: str):
+        self.why = why
+
+    def result(self) -> Any:
+        raise PipelineError(self.why)
+
+
 class Executor:
     """Submit calls and collect their results as they complete.
 
@@ -76,12 +95,14 @@ class Executor:
         Workers of the ``threads`` pool and the ``local`` cluster (default: the CPU count).
     """
 
-    def __init__(self, scheduler: str | None = None, n_workers: int | None = None):
+    def __init__(self, scheduler: str | None = None, n_workers: int | None = None, *, dashboard: bool = False):
         self.scheduler = resolve_scheduler(scheduler)
         self.n_workers = n_workers or os.cpu_count() or 1
+        self.dashboard = dashboard
         self._pool: cf.ThreadPoolExecutor | None = None
         self._client = None
         self._cluster = None
+        self._started = False  # a cluster ran once: later lone tasks go to a cluster too
 
     def _start(self) -> None:
         if self.scheduler == "threads" and self._pool is None:
@@ -93,11 +114,21 @@ class Executor:
                 logging.getLogger(name).setLevel(logging.WARNING)
             if self.scheduler == "local":
                 # a runaway mission is killed by its nanny and fails after one retry; the others go on
-                with dask.config.set({"distributed.scheduler.allowed-failures": 1}):
-                    self._cluster = LocalCluster(n_workers=self.n_workers, threads_per_worker=1, processes=True,
-                                                 memory_limit=WORKER_MEMORY_LIMIT, dashboard_address=None,
-                                                 silence_logs=logging.ERROR)
-                self._client = Client(self._cluster, set_as_default=False)
+                conf = {"distributed.scheduler.allowed-failures": 1}
+                if not self.dashboard:
+                    conf["distributed.scheduler.http.routes"] = []
+                with dask.config.set(conf):
+                    self._cluster = LocalCluster(
+                        n_workers=self.n_workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                        security=True, memory_limit=WORKER_MEMORY_LIMIT, silence_logs=logging.ERROR,
+                        # dask always starts the scheduler's HTTP server: without --dashboard it gets a
+                        # random local port, no route and no Bokeh dashboard
+                        dashboard_address="127.0.0.1:8787" if self.dashboard else "127.0.0.1:0",
+                        scheduler_kwargs={"dashboard": self.dashboard}, worker_dashboard_address=None)
+                self._client = Client(self._cluster, set_as_default=False, timeout=CLUSTER_TIMEOUT_S)
+                if self.dashboard:
+                    log.info("dask dashboard: %s", self._cluster.dashboard_link)
+                self._started = True
             else:
                 try:
                     self._client = Client(self.scheduler, timeout="20s", set_as_default=False)
@@ -120,45 +151,85 @@ class Executor:
         """``submit(fn, *args)`` for each ``args`` of ``calls``; on ``local``, a lone call while
         the cluster has not started runs in this process instead (when it is asked for)."""
         calls = list(calls)
-        if self.scheduler == "local" and self._client is None and len(calls) == 1:
+        if self.scheduler == "local" and not self._started and len(calls) == 1:
             log.debug("one task: run in this process, no cluster started")
             return [_Deferred(fn, calls[0])]
         return [self.submit(fn, *args) for args in calls]
 
     def as_completed(self, futures: Iterable) -> Iterator:
-        """The futures in the order they finish (in-process ones: in order, each run when reached)."""
+        """The futures in the order they finish (in-process ones: in order, each run when reached).
+        On a dask cluster the wait polls every :data:`POLL_S`; when the cluster has had no worker
+        for :data:`LOST_AFTER_S`, the tasks not finished come back as failed (their ``result()``
+        raises, saying they were lost) instead of waiting forever."""
         futures = list(futures)
         if all(isinstance(f, _Deferred) for f in futures):
             return iter(futures)
         if self._pool is not None:
             return cf.as_completed(futures)
-        from distributed import as_completed
+        return self._dask_completed(futures)
 
-        return iter(as_completed(futures, loop=self._client.loop))
+    def _dask_completed(self, futures: list) -> Iterator:
+        pending, checked, alone_since = list(futures), time.monotonic(), None
+        while pending:
+            done = [f for f in pending if f.done()]
+            if done:
+                gone = {id(f) for f in done}
+                pending = [f for f in pending if id(f) not in gone]
+                alone_since = None
+                yield from done
+                continue
+            time.sleep(0.05)
+            if time.monotonic() - checked < POLL_S:
+                continue
+            checked = time.monotonic()
+            try:
+                n = len(self._client.scheduler_info()["workers"]) if self._client.status == "running" else 0
+            except Exception:  # the scheduler itself is gone
+                n = 0
+            alone_since = None if n else (alone_since or checked)
+            if alone_since is not None and checked - alone_since >= LOST_AFTER_S:
+                why = (f"lost: the dask cluster ({self.scheduler}) had no worker for {LOST_AFTER_S:.0f} s; "
+                       "the task did not finish (it is retried at the next run)")
+                log.error("%s; %d task(s) lost", why, len(pending))
+                for f in pending:
+                    f.release()
+                yield from (_Lost(why) for _ in pending)
+                self._close_dask()  # the next stage starts a fresh cluster (local) or reconnects
+                return
 
     def recycle(self, above_bytes: int = RECYCLE_RSS_BYTES) -> list[str]:
-        """Restart the workers of this executor's own ``local`` cluster that hold more than
-        ``above_bytes``; call it while no task runs. Returns their addresses (a ``tcp://``
-        cluster's workers are never touched)."""
+        """Replace this executor's own ``local`` cluster when one of its workers holds more than
+        ``above_bytes`` (the next task starts a fresh one); call it when no future is held.
+        Returns the addresses of the workers above the limit (a ``tcp://`` cluster is never
+        touched)."""
         if self._cluster is None:
             return []
-        big = sorted(a for a, rss in self._client.run(_rss_bytes).items() if rss > above_bytes)
+        try:  # the workers' memory as their last heartbeat told the scheduler (no wait on a worker)
+            workers = self._client.scheduler_info(n_workers=-1)["workers"]
+            big = sorted(a for a, w in workers.items() if w["metrics"]["memory"] > above_bytes)
+        except Exception as exc:  # a cluster that cannot answer is replaced as well
+            log.warning("dask workers did not report their memory (%s); replacing the cluster", exc)
+            big = ["?"]
         if big:
-            log.info("restarting %d dask worker(s) above %d MiB", len(big), above_bytes // 2**20)
-            self._client.restart_workers(big, timeout=60, raise_for_error=False)
+            log.info("replacing the dask cluster: %d worker(s) above %d MiB", len(big), above_bytes // 2**20)
+            self._close_dask()
         return big
+
+    def _close_dask(self) -> None:
+        for obj in (self._client, self._cluster):
+            if obj is not None:
+                try:
+                    obj.close(timeout=CLUSTER_TIMEOUT_S)
+                except Exception as exc:  # a broken cluster is abandoned, not waited for
+                    log.warning("closing dask %s: %s", type(obj).__name__, exc)
+        self._client = self._cluster = None
 
     def close(self) -> None:
         """Stop what this executor started (an external ``tcp://`` cluster keeps running)."""
         if self._pool is not None:
             self._pool.shutdown(wait=True)
             self._pool = None
-        if self._client is not None:
-            self._client.close()
-            self._client = None
-        if self._cluster is not None:
-            self._cluster.close()
-            self._cluster = None
+        self._close_dask()
 
     def __enter__(self) -> Executor:
         return self

@@ -5,9 +5,10 @@ An entry's ``key`` is the SHA-256 of its input files' contents, its parameters, 
 of the stage (SHA-256 of the source files of the packages it runs, see :data:`STAGE_CODE`) and the
 versions of the tools that shape its outputs (:data:`STAGE_TOOLS`). A stage is fresh when its
 entry succeeded, its key is unchanged and every output it recorded is still there with the same
-content. Files are hashed by content; the hashes are cached by ``(size, mtime_ns)`` in
-``DIR/<deployment>/.hashcache.json`` so a no-op run reads no data (``touch`` costs one re-hash and
-changes nothing). Only the driver writes these files, atomically (:mod:`pipeline.io`).
+content, verified by hashing it again at every run (outputs are never trusted by their mtime).
+Input files are hashed by content; their hashes are cached by ``(size, mtime_ns)`` in
+``DIR/<deployment>/.hashcache.json`` so a no-op run reads only the outputs (``touch`` costs one
+re-hash and changes nothing). Only the driver writes these files, atomically (:mod:`pipeline.io`).
 """
 
 from __future__ import annotations
@@ -89,15 +90,16 @@ class HashCache:
             self._table = {}
         self._dirty = False
 
-    def sha256(self, path: Path) -> str | None:
-        """Hex SHA-256 of ``path``'s content, or None when it is not a file."""
+    def sha256(self, path: Path, *, verify: bool = False) -> str | None:
+        """Hex SHA-256 of ``path``'s content, or None when it is not a file (``verify``: read the
+        content even when ``(size, mtime_ns)`` are unchanged)."""
         try:
             st = os.stat(path)
         except FileNotFoundError:
             return None
         key = str(path)
         hit = self._table.get(key)
-        if hit and hit[0] == st.st_size and hit[1] == st.st_mtime_ns:
+        if not verify and hit and hit[0] == st.st_size and hit[1] == st.st_mtime_ns:
             return hit[2]
         sha = sha256_file(Path(path))
         self._table[key] = [st.st_size, st.st_mtime_ns, sha]
@@ -154,14 +156,15 @@ class Manifest:
 
     def fresh(self, mission: str | None, stage: str, planned: Mapping[str, Any], hashes: HashCache,
               *, check_content: bool = True) -> bool:
-        """True when the recorded entry succeeded with the same key and its outputs are intact
-        (``check_content=False``: present, whatever their content)."""
+        """True when the recorded entry succeeded with the same key and its outputs are intact:
+        their content is read and hashed again (an output changed in place with its mtime kept is
+        stale), ``check_content=False``: present, whatever their content."""
         old = self.get(mission, stage)
         if not old or old.get("status") != "ok" or old.get("key") != planned["key"]:
             return False
         for rel, sha in old.get("outputs", {}).items():
             p = Path(os.path.normpath(self.root / rel))
-            if not p.is_file() or (check_content and hashes.sha256(p) != sha):
+            if not p.is_file() or (check_content and hashes.sha256(p, verify=True) != sha):
                 return False
         return True
 

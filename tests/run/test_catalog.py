@@ -8,7 +8,9 @@ import pytest
 
 from pipeline.config import ReplayParams, UkfNoise
 from pipeline.errors import ConfigError
-from pipeline.run.catalog import ROOT, SHARED, find_descriptors, load_descriptor
+from pipeline.run.catalog import ROOT, find_descriptors, load_descriptor
+
+SHARED = (ROOT.parent / "shared").resolve()
 
 GOOD = """
 name = "mini"
@@ -78,8 +80,8 @@ def test_missing_and_escaping_paths(tmp_path):
     ocean = '[ocean]\nlocation = "synthetic"\n'
     with pytest.raises(ConfigError, match=r"key 'archive\[0\]'.*does not exist"):
         load_descriptor(_write(tmp_path, f'name = "x"\narchive = ["missing"]\n{ocean}'))
-    with pytest.raises(ConfigError, match="outside the allowed roots"):
-        load_descriptor(_write(tmp_path, f'name = "x"\narchive = ["/etc"]\n{ocean}'))
+    # archives are read from anywhere the user names (the README's absolute /data/... example)
+    assert load_descriptor(_write(tmp_path, f'name = "x"\narchive = ["/etc"]\n{ocean}')).archive == (Path("/etc"),)
     with pytest.raises(ConfigError, match="key 'output'.*outside the allowed roots"):  # never write into ../shared
         load_descriptor(_write(tmp_path, f'name = "x"\narchive = "archive"\noutput = "{SHARED}/out"\n{ocean}'))
     with pytest.raises(ConfigError, match="key 'archive'.*missing"):
@@ -92,10 +94,23 @@ def test_missing_and_escaping_paths(tmp_path):
         load_descriptor(tmp_path / "none.toml")
 
 
-def test_symlink_out_of_roots_is_refused(tmp_path):
-    (tmp_path / "link").symlink_to("/etc")
-    with pytest.raises(ConfigError, match="outside the allowed roots"):
-        load_descriptor(_write(tmp_path, 'name = "x"\narchive = "link"\n[ocean]\nlocation = "synthetic"\n'))
+def test_output_overlapping_an_input_is_refused(tmp_path):
+    ocean = '[ocean]\nlocation = "synthetic"\n'
+    (tmp_path / "archive" / "sub").mkdir(parents=True)
+    with pytest.raises(ConfigError, match="output .* overlaps the input"):  # outputs inside the archive
+        load_descriptor(_write(tmp_path, f'name = "x"\narchive = "archive"\noutput = "archive/sub"\n{ocean}'))
+    (tmp_path / "out" / "x" / "a").mkdir(parents=True)
+    with pytest.raises(ConfigError, match="overlaps the input"):  # the archive inside the deployment's folder
+        load_descriptor(_write(tmp_path, f'name = "x"\narchive = "out/x/a"\noutput = "out"\n{ocean}'))
+    (tmp_path / "link").symlink_to(tmp_path / "archive")  # through a link: resolved first
+    with pytest.raises(ConfigError, match="overlaps the input"):
+        load_descriptor(_write(tmp_path, f'name = "x"\narchive = "link"\noutput = "archive"\n{ocean}'))
+    dep = load_descriptor(_write(tmp_path, f'name = "x"\narchive = "archive"\noutput = "out"\n{ocean}'))
+    with pytest.raises(ConfigError, match="overlaps the input"):  # --out is checked as well
+        dep.with_output(tmp_path / "archive")
+    with pytest.raises(ConfigError, match="key 'ocean_cache_dir'.*outside the allowed roots"):
+        load_descriptor(_write(tmp_path, f'name = "x"\narchive = "archive"\noutput = "out"\n'
+                                         f'ocean_cache_dir = "elsewhere"\n{ocean}'))
 
 
 def test_find_descriptors(tmp_path):
@@ -124,5 +139,4 @@ def test_ocean_templates_resolve_and_obey_the_roots(tmp_path):
 
     assert load("m/scb_{time:%Y%m%d%H}.nc").ocean.path == str(tmp_path.resolve() / "m" / "scb_{time:%Y%m%d%H}.nc")
     assert load("https://h/scb_{time:%Y%m%d%H}.nc").ocean.path == "https://h/scb_{time:%Y%m%d%H}.nc"
-    with pytest.raises(ConfigError, match="key 'ocean.path'.*outside the allowed roots"):
-        load("/etc/scb_{time:%Y%m%d%H}.nc")
+    assert load("/etc/scb_{time:%Y%m%d%H}.nc").ocean.path == "/etc/scb_{time:%Y%m%d%H}.nc"  # read anywhere

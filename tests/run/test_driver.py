@@ -148,7 +148,7 @@ def clean(base) -> Path:
 
 
 def mission_files(root: Path) -> dict[str, list[Path]]:
-    groups = group_by_mission([root / "out" / "_generated" / "tiny" / "archive"])
+    groups = group_by_mission([root / "out" / "_generated" / "seed-7" / "tiny" / "archive"])
     return {m: fs for m, fs in groups.items() if m not in ("", "_unassigned")}
 
 
@@ -326,8 +326,8 @@ def test_missions_filter_and_unknown_mission(root):
 def test_mission_removed_from_the_archive_is_pruned(root):
     # the same deployment described by its archive (a simulated one would regenerate the files)
     (root / "plain.toml").write_text(
-        'name = "tiny"\narchive = "out/_generated/tiny/archive"\noutput = "out"\n'
-        '[ocean]\nname = "tiny-model"\nlocation = "glob"\npath = "out/_generated/tiny/ocean/*.nc"\n')
+        'name = "tiny"\narchive = "out/_generated/seed-7/tiny/archive"\noutput = "out"\n'
+        '[ocean]\nname = "tiny-model"\nlocation = "glob"\npath = "out/_generated/seed-7/tiny/ocean/*.nc"\n')
     s = run([root / "plain.toml"], scheduler="sync")
     assert s.ok and ran(s) == {}, s.render()
     files = mission_files(root)

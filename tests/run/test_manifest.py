@@ -149,13 +149,31 @@ def test_local_executor_runs_a_lone_task_in_this_process():
         assert next(iter(ex.as_completed([after]))).result() != os.getpid()
 
 
-def test_recycle_restarts_only_workers_above_the_limit():
+def test_recycle_replaces_the_cluster_only_above_the_limit():
     import os
 
     with Executor("local", n_workers=1) as ex:
-        assert ex.recycle(0) == []  # no cluster started: nothing to restart
+        assert ex.recycle(0) == []  # no cluster started: nothing to replace
         before = {f.result() for f in ex.as_completed(ex.submit_all(os.getpid, [(), ()]))}
         assert ex.recycle(2**40) == []
         assert len(ex.recycle(0)) == 1
         after = {f.result() for f in ex.as_completed(ex.submit_all(os.getpid, [(), ()]))}
         assert len(before) == len(after) == 1 and before != after
+
+
+def test_local_cluster_is_private_and_serves_no_dashboard():
+    """The local cluster listens on 127.0.0.1 over TLS (credentials of this run only) and its
+    HTTP server (dask always starts one) serves nothing without --dashboard."""
+    import os
+    import urllib.error
+    import urllib.request
+
+    with Executor("local", n_workers=1) as ex:
+        assert next(iter(ex.as_completed(ex.submit_all(os.getpid, [(), ()])))).result() != os.getpid()
+        sched = ex._cluster.scheduler
+        assert sched.address.startswith("tls://127.0.0.1:")
+        assert sched.http_server.port != 8787
+        for route in ("/status", "/health", "/info/main/workers.html"):
+            with pytest.raises(urllib.error.HTTPError, match="404"):
+                urllib.request.urlopen(f"http://127.0.0.1:{sched.http_server.port}{route}", timeout=10)
+    assert ex._cluster is None and ex._client is None  # closed with the executor
