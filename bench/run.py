@@ -75,6 +75,7 @@ def main() -> None:
             for stage, e in entries.items():
                 stage_s[stage] = stage_s.get(stage, 0.0) + e["seconds"]
         noop_s, noop_mem, _ = timed_run(args)
+        n_out, out_bytes, verify_s = verification_cost(out / "demo")
         from pipeline.ingest import group_by_mission
 
         groups = group_by_mission([out / "_generated" / "seed-20090420" / "demo" / "archive"])
@@ -89,7 +90,10 @@ def main() -> None:
     print(f"stage seconds (summed over tasks, first run): "
           + ", ".join(f"{k} {v:.1f}" for k, v in sorted(stage_s.items(), key=lambda kv: -kv[1])))
     print(f"full run from nothing (generate + all stages, {n} missions): {full_s:6.1f} s   (target < 180 s)")
-    print(f"no-op re-run:                                       {noop_s:6.1f} s   (target < 5 s)")
+    print(f"no-op re-run:                                       {noop_s:6.1f} s   (target < 5 s; < 2 s with "
+          f"output verification on: {'met' if noop_s < 2 else 'missed'})")
+    print(f"  of which verifying outputs by content: {n_out} files, {out_bytes / 2**20:.1f} MiB re-hashed in "
+          f"{verify_s:.3f} s")
     verdict = "met" if one_s < 2 / n * full_s + start_s else "missed"
     print(f"one mission changed ({', '.join(changed)} replayed):   {one_s:6.1f} s   = {one_s / full_s:.2f} of full "
           f"(target < 2/N = {2 / n:.2f} + fixed start-up {start_s / full_s:.2f}: the no-op run) -> {verdict}")
@@ -97,6 +101,21 @@ def main() -> None:
           f"one mission {one_mem / 2**20:.0f} MiB   (target < 2048 MiB)")
     print("one-mission re-run: " + "\n".join(one_text.strip().splitlines()[:2]))
     many_deployments()
+
+
+def verification_cost(dep_dir: Path) -> tuple[int, int, float]:
+    """What a no-op run's verification of outputs costs: (files, bytes, s to re-hash them all)."""
+    from pipeline.io import sha256_file
+
+    doc = read_json(dep_dir / "manifest.json")
+    # the generated archive (simulate) is checked for presence only, as the driver does
+    entries = [e for k, e in doc["deployment_stages"].items() if k != "simulate"]
+    entries += [e for m in doc["missions"].values() for e in m.values()]
+    files = sorted({(dep_dir / rel).resolve() for e in entries for rel in e.get("outputs", {})})
+    t0 = time.perf_counter()
+    for f in files:
+        sha256_file(f)
+    return len(files), sum(f.stat().st_size for f in files), time.perf_counter() - t0
 
 
 def many_deployments() -> None:

@@ -192,7 +192,7 @@ def parse_log(path: Path, deployment: str) -> LogParse:
     if not dialogs and not rejects:
         size = path.stat().st_size
         rejects.append({"source_file": str(path), "position": "file", "kind": "file", "mission": "",
-                        "reason": "empty file" if size == 0 else
+                        "reason": "empty file (0 bytes)" if size == 0 else
                         f"no surface dialog in {size} bytes (no 'Vehicle Name:' line): not a Dockserver log"})
     fixed = [d for d in dialogs if d.fix is not None]
     for d in dialogs:

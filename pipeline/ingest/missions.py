@@ -65,7 +65,7 @@ def parse_mission_file(path: Path, deployment: str) -> tuple[pd.DataFrame, pd.Da
             rej(n, "setting line is not 'name(units) value'")
     if not wpts and not settings and not rejects and not behavior:
         rejects.append({"mission": "", "source_file": str(path), "position": "file", "kind": "file",
-                        "reason": "empty file" if not text else "no waypoint list, setting or behavior: not a Slocum "
+                        "reason": "empty file (0 bytes)" if not text else "no waypoint list, setting or behavior: not a Slocum "
                         f"mission file ({len(text)} characters)"})
     wp = pd.DataFrame({
         "deployment": deployment, "source_file": str(path), "index": np.arange(len(wpts), dtype=np.int32),

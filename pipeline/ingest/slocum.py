@@ -167,7 +167,7 @@ def _validate(path: Path, mission: str, t: np.ndarray, cols: dict[str, np.ndarra
     for i in np.flatnonzero(~parsed):
         rej(int(cycle[i]), broken or "beyond the parsed cycles")
     for i in np.flatnonzero(parsed & ~t_ok):
-        rej(int(cycle[i]), f"m_present_time {t[i]!r} s is not a time between 1990 and 2100 (corrupt record)")
+        rej(int(cycle[i]), f"m_present_time {float(t[i])!r} s is not a time between 1990 and 2100 (corrupt record)")
     for i in np.flatnonzero(np.logical_or.reduce([b for b in bad_value.values()] or [np.zeros(len(t), bool)])):
         names = ", ".join(f"{n} = {cols[n][i]:g}" for n, b in bad_value.items() if b[i])
         rej(int(cycle[i]), f"{names}: not a value a sensor records (|value| >= {MAX_ABS_VALUE:g}); value dropped")

@@ -10,7 +10,7 @@ import xarray as xr
 from pipeline.errors import ConfigError
 from pipeline.ocean.base import LEVELS_CUT_ATTR
 from pipeline.ocean.gridded import GriddedReader, Levels, Snapshot
-from pipeline.ocean.roms import decode_times, velocity_scale
+from pipeline.ocean.roms import decode_times, velocity_scale, where_of
 from pipeline.ocean.sampler import CurvilinearGrid
 
 #: values at or beyond this magnitude (m/s) are fill values (-9999, 1e37, ...)
@@ -48,7 +48,7 @@ def _find(ds: xr.Dataset, what: str, kind: str, options: dict, required: bool = 
 def open_product(ds: xr.Dataset, name: str, kind: str = "depth_level", options: dict | None = None) -> GriddedReader:
     """A reader over a depth-level or CF current product."""
     options = dict(options or {})
-    where = name
+    where = where_of(ds, name)
     tn, latn, lonn = (_find(ds, w, kind, options) for w in ("time", "lat", "lon"))
     un, vn = _find(ds, "u", kind, options), _find(ds, "v", kind, options)
     dn = _find(ds, "depth", kind, options, required=False)

@@ -49,6 +49,12 @@ VELOCITY_UNITS = {
 }
 
 
+def where_of(ds: xr.Dataset, name: str) -> str:
+    """How error messages name a dataset: the source's name and the file it was opened from."""
+    src = ds.encoding.get("source")
+    return f"{name} ({src})" if src and str(src) != name else name
+
+
 def velocity_scale(var: xr.DataArray, where: str, assumed: dict) -> float:
     """Factor taking a current variable to m/s, from its ``units`` attribute (m/s, cm/s, knots).
 
@@ -155,7 +161,7 @@ def open_roms(ds: xr.Dataset, name: str, options: dict | None = None) -> Gridded
     """
     options = dict(options or {})
     assumed: dict[str, Any] = {}
-    where = name
+    where = where_of(ds, name)
     for req in ("lat_rho", "lon_rho", "ocean_time"):
         if req not in ds.variables:
             raise ConfigError(f"{where}: not a ROMS file (no {req!r}); give kind='depth_level' or 'cf' if it is gridded")

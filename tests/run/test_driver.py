@@ -213,7 +213,8 @@ def test_scale_out_on_a_real_dask_cluster_equals_sync(base, fresh, tmp_path):
     root = fresh
     port = _free_port()
     dask = str(Path(sys.executable).with_name("dask"))
-    env = dict(os.environ, OPENBLAS_NUM_THREADS="1")
+    # the workers run the code under test (this checkout), whatever the venv was installed from
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1", PYTHONPATH=str(Path(__file__).resolve().parents[2]))
     procs = [subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)]
     try:

@@ -1,0 +1,70 @@
+"""Hostile input files (tests/reliability/bad_inputs.py): each one, added to a copy of a real
+archive, ends in rejects.parquet with its file, position and reason, raises nothing, and costs
+nothing else: every surfacing the intact archive gives from the other files is still there."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pandas as pd
+import pytest
+
+from pipeline.ingest import ingest
+from tests.reliability.bad_inputs import CAC, CASES, Case, base_archive
+
+
+def _ingest(archive, out):
+    ingest([archive], "dep", out, cache_dirs=[CAC])
+    d = out / "dep"
+    return pd.read_parquet(d / "surfacings.parquet"), pd.read_parquet(d / "rejects.parquet"), \
+        pd.read_parquet(d / "segments.parquet")
+
+
+@pytest.fixture(scope="module")
+def intact(tmp_path_factory):
+    root = tmp_path_factory.mktemp("intact")
+    surf, rej, seg = _ingest(base_archive(root / "archive"), root / "out")
+    assert len(surf) >= 20 and len(seg) >= 15 and not (rej["kind"] == "file").any()
+    return surf, rej
+
+
+@pytest.mark.parametrize("case", CASES, ids=lambda c: c.name)
+def test_bad_input_is_a_reject_and_costs_nothing_else(case: Case, intact, tmp_path):
+    surf0, rej0 = intact
+    victim = case.make(base_archive(tmp_path / "archive"))
+    surf, rej, _ = _ingest(tmp_path / "archive", tmp_path / "out")  # raises nothing
+    mine = rej[rej["source_file"] == str(victim)]
+    hit = mine[(mine["kind"] == case.kind) & mine["reason"].str.contains(case.reason, regex=True)]
+    assert len(hit), f"{case.name}: no {case.kind} reject matching {case.reason!r}; got\n{mine.to_string()}"
+    assert mine["position"].str.len().gt(0).all() and mine["reason"].str.len().gt(10).all()
+    others = surf0[surf0["source_file"] != str(victim).replace(str(tmp_path), "")]
+    kept = surf[surf["source_file"] != str(victim)]
+    key = ["mission", "time_utc", "gps_lat_deg", "gps_lon_deg"]
+    lost = others[["source_file", *key]].assign(source_file=lambda d: d["source_file"].map(lambda s: s.rsplit("/", 1)[-1]))
+    lost = lost[lost["source_file"] != victim.name]
+    merged = lost.merge(kept[key], on=key, how="left", indicator=True)
+    assert (merged["_merge"] == "both").all(), f"{case.name}: surfacings of other files lost:\n" \
+        f"{merged[merged['_merge'] != 'both'].to_string()}"
+    # the earlier rejects of the other files are all still there
+    before = rej0[~rej0["source_file"].str.endswith("/" + victim.name)].assign(
+        source_file=lambda d: d["source_file"].map(lambda s: s.rsplit("/", 1)[-1]))
+    after = rej.assign(source_file=lambda d: d["source_file"].map(lambda s: s.rsplit("/", 1)[-1]))
+    assert len(before.merge(after, on=["source_file", "position", "reason"])) >= len(before)
+
+
+def test_every_bad_input_at_once_through_the_command_line(tmp_path):
+    """All the hostile files in one archive, through ``python -m pipeline ingest``: exit 0, no
+    traceback, a reject for every one of them."""
+    archive = base_archive(tmp_path / "archive")
+    victims = set()
+    for case in CASES:
+        if not case.name.startswith(("sbd-flipped-bytes-2", "sbd-flipped-bytes-3", "sbd-cut", "sbd-header",
+                                     "sbd-time-nan", "sbd-time-year", "log-curr-time-0001")):  # one per file
+            victims.add(case.make(archive))
+    proc = subprocess.run([sys.executable, "-m", "pipeline", "ingest", str(archive), "--deployment", "dep",
+                           "--out", str(tmp_path / "out"), "--cache-dir", str(CAC)],
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0 and "Traceback" not in proc.stderr, proc.stderr[-3000:]
+    rej = pd.read_parquet(tmp_path / "out" / "dep" / "rejects.parquet")
+    assert {str(v) for v in victims} <= set(rej["source_file"])
