@@ -121,12 +121,17 @@ def check_cycles(data: bytes, start: int, n_state_bytes: int, byte_sizes: Sequen
 
     lut = _build_chunk_lut(n_state_bytes, len(byte_sizes), list(byte_sizes))
     size, pos, n = len(data), start + 17, 0
+    chunk: dict[bytes, int] = {}  # data bytes announced by a cycle's state bytes (few distinct ones)
     if size < pos:
         return 0, f"truncated inside the known cycle (file of {size} bytes)"
     while pos < size:
-        if pos + n_state_bytes > size:
-            return n, f"truncated: the file ends inside the state bytes of cycle {n} (byte {pos} of {size})"
-        end = pos + n_state_bytes + sum(lut[b][data[pos + b]] for b in range(n_state_bytes))
+        state = data[pos:pos + n_state_bytes]
+        c = chunk.get(state)
+        if c is None:
+            if len(state) < n_state_bytes:
+                return n, f"truncated: the file ends inside the state bytes of cycle {n} (byte {pos} of {size})"
+            c = chunk[state] = sum(lut[b][x] for b, x in enumerate(state))
+        end = pos + n_state_bytes + c
         if end > size:
             return n, f"truncated: the file ends inside cycle {n} (it needs bytes {pos}..{end}, the file has {size})"
         if end == size or data[end] == 0x58:  # end of file, or 'X': end of data
@@ -183,6 +188,20 @@ def _validate(path: Path, mission: str, t: np.ndarray, cols: dict[str, np.ndarra
     return out, rejects
 
 
+def _get(dbd, sensors: list[str], *, every_cycle: bool) -> list:
+    """dbdreader's (time_s, value) per sensor: its updates, or (``every_cycle``) every cycle's
+    row with NaN where the sensor was not updated."""
+    got = dbd.get(*sensors, decimalLatLon=False, discardBadLatLon=False, return_nans=every_cycle)
+    return [got] if len(sensors) == 1 else list(got)
+
+
+def _sane(t: np.ndarray, v: np.ndarray) -> bool:
+    """Every time in :data:`TIME_RANGE_S` and no value of absurd magnitude (NaN values pass)."""
+    t, v = np.asarray(t, float), np.asarray(v, float)
+    return bool(((t >= TIME_RANGE_S[0]) & (t < TIME_RANGE_S[1])).all()
+                and not (np.abs(v) >= MAX_ABS_VALUE).any())
+
+
 def read_one(path: Path, cache_dir: Path, dbd_cls: type | None = None) -> FileRead:
     """Read and validate one binary with the caches of ``cache_dir`` (``dbd_cls``: a
     :func:`dbd_class`, else plain dbdreader.DBD). Returns ({sensor: (time_s, value)} or None,
@@ -209,7 +228,11 @@ def read_one(path: Path, cache_dir: Path, dbd_cls: type | None = None) -> FileRe
             return None, mission, None, f"header only: no data cycle after the header ({broken or 'empty body'})", []
         if not present:
             return {}, mission, None, None, []
-        got = dbd.get(*present, decimalLatLon=False, discardBadLatLon=False, return_nans=True)
+        got = _get(dbd, present, every_cycle=False)
+        if broken is None and n_good > 1 and all(_sane(t, v) for t, v in got):  # the usual case: all valid
+            return {name: (np.asarray(t, float), np.asarray(v, float)) for name, (t, v) in zip(present, got)}, \
+                mission, None, None, []
+        got = _get(dbd, present, every_cycle=True)  # something to reject: align the sensors by cycle
     except dbdreader.DbdError as exc:
         if exc.value == dbdreader.DBD_ERROR_NO_DATA_TO_INTERPOLATE_TO:
             return {}, mission, None, None, []
@@ -218,8 +241,6 @@ def read_one(path: Path, cache_dir: Path, dbd_cls: type | None = None) -> FileRe
         return None, mission, None, f"unreadable data ({type(exc).__name__}: {exc})", []
     finally:
         dbd.close()
-    if len(present) == 1:
-        got = [got]
     t = np.asarray(got[0][0], float)
     cols = {name: np.asarray(v, float) for name, (_, v) in zip(present, got)}
     series, rejects = _validate(path, mission, t, cols, 1 if dbd.skip_initial_line else 0, n_good, broken)
