@@ -53,6 +53,26 @@ def main() -> None:
     print(f"ingest (read + surfacings + segments + Parquet):       {mine:.3f} s "
           f"({res.n_surfacings} surfacings, {res.n_segments} segments, {len(res.missions)} missions)")
     print(f"ratio ingest / dbdreader: {mine / base:.2f}x (target <= 1.5x)")
+    long_number_line()
+
+
+def long_number_line() -> None:
+    """A Dockserver log whose GPS line holds a number of 30,000 digits (issue 15: 31 s with the
+    old, quadratic number pattern): the parsers are linear in the line's length."""
+    from pipeline.ingest.dockserver import parse_log
+
+    with tempfile.TemporaryDirectory() as tmp:
+        times = []
+        for digits in (3_000, 30_000, 300_000):
+            p = Path(tmp) / f"long{digits}.log"
+            p.write_text("Vehicle Name: rusalka\nCurr Time: Thu Jul 19 15:41:50 2012 MT:   34130\n"
+                         f"GPS Location:  {'1' * digits} N -11834.284 E measured     54.489 secs ago\n"
+                         f"   sensor:m_battery(volts)={'9' * digits}x secs ago\n")
+            t0 = time.perf_counter()
+            parse_log(p, "d")
+            times.append(time.perf_counter() - t0)
+    print("Dockserver log with a GPS line of 3,000 / 30,000 / 300,000 digits: "
+          + " / ".join(f"{t * 1e3:.1f} ms" for t in times) + " (linear in the length; the old number pattern took 31 s at 30,000)")
 
 
 if __name__ == "__main__":
