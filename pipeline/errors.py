@@ -55,5 +55,10 @@ class ReplayError(PipelineError):
     """A replay input is missing or inconsistent."""
 
 
+class CorruptFileError(PipelineError):
+    """A file the pipeline wrote (a table, a record) cannot be read back: the message names it
+    and says what to delete so that the stage that writes it runs again."""
+
+
 class LockedError(PipelineError):
     """Another run holds the deployment's lock."""

@@ -14,6 +14,8 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from pipeline.errors import CorruptFileError
+
 
 _UMASK = os.umask(0)
 os.umask(_UMASK)
@@ -61,8 +63,20 @@ def write_table(df: pd.DataFrame, path: str | os.PathLike, schema: pa.Schema) ->
 
 
 def read_table(path: str | os.PathLike) -> pd.DataFrame:
-    """Read a Parquet table written by :func:`write_table`."""
-    return pq.read_table(path).to_pandas()
+    """Read a Parquet table written by :func:`write_table`.
+
+    Raises
+    ------
+    CorruptFileError
+        When the file exists but is not a readable Parquet table (named, with what to do).
+    """
+    try:
+        return pq.read_table(path).to_pandas()
+    except (pa.ArrowException, OSError) as exc:
+        if not Path(path).is_file():
+            raise
+        raise CorruptFileError(f"{path}: not a readable Parquet table ({type(exc).__name__}: {exc}); delete it "
+                               "and run again (`run` recomputes what wrote it)") from None
 
 
 def write_json(obj, path: str | os.PathLike) -> Path:

@@ -126,3 +126,13 @@ def test_times_of_1e12_s_are_refused(tmp_path):
 def test_missing_current_units_are_an_assumption_said_in_the_reader(tmp_path):
     r = open_reader(_wcofs(tmp_path, {("u_sur", "units"): None}))
     assert "u_sur_units" in r.attrs["assumed"]
+
+
+def test_a_corrupt_table_is_named_with_what_to_delete(tmp_path):
+    from pipeline.errors import CorruptFileError
+    from pipeline.io import read_table
+
+    p = tmp_path / "segments.parquet"
+    p.write_bytes(b"PAR1" + bytes(range(256)) * 4)
+    with pytest.raises(CorruptFileError, match=r"segments\.parquet: not a readable Parquet table.*delete it"):
+        read_table(p)
