@@ -70,44 +70,44 @@ def _cycle_offsets(path: Path, sensor: str) -> tuple[list[int | None], str, int]
     return out, order, sizes[idx]
 
 
-def _set_value(sensor: str, cycle: int, value: float) -> Callable[[Path], Path]:
+def _edit(change: Callable[[Path, bytes], bytes]) -> Callable[[Path], Path]:
+    """A case that rewrites the victim binary's bytes with ``change(path, data)``."""
     def make(archive: Path) -> Path:
         p = archive / VICTIM
-        offsets, order, size = _cycle_offsets(p, sensor)
-        b = bytearray(p.read_bytes())
-        struct.pack_into(order + {4: "f", 8: "d"}[size], b, offsets[cycle], value)
-        p.write_bytes(bytes(b))
+        p.write_bytes(change(p, p.read_bytes()))
         return p
     return make
+
+
+def _set_value(sensor: str, cycle: int, value: float) -> Callable[[Path], Path]:
+    def change(p: Path, data: bytes) -> bytes:
+        offsets, order, size = _cycle_offsets(p, sensor)
+        b = bytearray(data)
+        struct.pack_into(order + {4: "f", 8: "d"}[size], b, offsets[cycle], value)
+        return bytes(b)
+    return _edit(change)
 
 
 def _flip(seed: int) -> Callable[[Path], Path]:
-    def make(archive: Path) -> Path:
-        p = archive / VICTIM
-        b = bytearray(p.read_bytes())
-        rnd = random.Random(seed)
+    def change(_p: Path, data: bytes) -> bytes:
+        b, rnd = bytearray(data), random.Random(seed)
         for _ in range(200):  # in the body, after the header
             b[rnd.randrange(len(b) // 3, len(b))] = rnd.randrange(256)
-        p.write_bytes(bytes(b))
-        return p
-    return make
+        return bytes(b)
+    return _edit(change)
 
 
 def _cut(fraction: float) -> Callable[[Path], Path]:
-    def make(archive: Path) -> Path:
-        p = archive / VICTIM
-        b = p.read_bytes()
-        p.write_bytes(b[: int(len(b) * fraction)])
-        return p
-    return make
+    return _edit(lambda _p, data: data[: int(len(data) * fraction)])
 
 
-def _header_only(archive: Path) -> Path:
-    p = archive / VICTIM
-    lines = p.read_bytes().split(b"\n")
+def _keep_header(_p: Path, data: bytes) -> bytes:
+    lines = data.split(b"\n")
     n = int(next(x for x in lines if x.startswith(b"num_ascii_tags")).split(b":")[1])
-    p.write_bytes(b"\n".join(lines[:n]) + b"\n")
-    return p
+    return b"\n".join(lines[:n]) + b"\n"
+
+
+_header_only = _edit(_keep_header)
 
 
 def _write(name: str, data: bytes) -> Callable[[Path], Path]:
