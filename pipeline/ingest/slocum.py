@@ -225,7 +225,12 @@ def read_one(path: Path, cache_dir: Path, dbd_cls: type | None = None) -> FileRe
         n_good, broken = check_cycles(_file_bytes(dbd.filename), dbd.fp_binary_start, dbd.n_state_bytes,
                                       dbd.byteSizes)
         if n_good == 0:
-            return None, mission, None, f"header only: no data cycle after the header ({broken or 'empty body'})", []
+            if broken is None or broken.startswith("truncated inside the known cycle"):
+                return None, mission, None, "header only: no data cycle after the header", []
+            if broken.startswith("truncated"):
+                return None, mission, None, f"no complete data cycle: {broken}", []
+            return None, mission, None, (f"no data cycle parses ({broken}); when every file using it fails so, the "
+                                         f"sensor-list cache {dbd.cacheID}.cac is wrong or damaged for these files"), []
         if not present:
             return {}, mission, None, None, []
         got = _get(dbd, present, every_cycle=False)

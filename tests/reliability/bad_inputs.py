@@ -35,6 +35,8 @@ class Case:
     make: Callable[[Path], Path]
     kind: str
     reason: str
+    #: the damage is to something every file needs (a cache): all of them are rejects
+    costs_all: bool = False
 
 
 def base_archive(dest: Path) -> Path:
@@ -128,6 +130,23 @@ def _log_edit(old: bytes, new: bytes) -> Callable[[Path], Path]:
     return make
 
 
+def _wrong_cache(archive: Path) -> Path:
+    """A copy of the caches in ``archive/cac`` whose sensor list for the victim's cache id says
+    c_wpt_lat takes 4 bytes instead of 8 (a cache of another sensor list under the same id)."""
+    import dbdreader
+
+    cac = archive / "cac"
+    shutil.copytree(CAC, cac)
+    d = dbdreader.DBD(str(archive / VICTIM), cacheDir=str(CAC))
+    p = cac / f"{d.cacheID}.cac"
+    d.close()
+    p.chmod(0o644)
+    text = p.read_text()
+    assert " 8 c_wpt_lat " in text
+    p.write_text(text.replace(" 8 c_wpt_lat ", " 4 c_wpt_lat ", 1))
+    return archive / VICTIM
+
+
 _RANDOM = bytes(random.Random(3).randrange(256) for _ in range(4096))
 
 CASES: list[Case] = [
@@ -143,10 +162,12 @@ CASES: list[Case] = [
     Case("sbd-depth-1e35", "absurd value", _set_value("m_depth", 8, 1e35), "record",
          r"m_depth = 1e\+35: not a value a sensor records"),
     Case("sbd-cut-in-half", "truncated", _cut(0.5), "record", r"truncated: the file ends inside cycle"),
-    Case("sbd-cut-in-header", "truncated", _cut(0.1), "file", r"unreadable|dbdreader|header"),
+    Case("sbd-cut-in-first-cycle", "truncated", _cut(0.1), "file", r"no complete data cycle: truncated"),
     Case("sbd-header-only", "header only", _header_only, "file", r"header only: no data cycle"),
     Case("sbd-empty", "empty", _write("ramses-2017-250-0-0.sbd", b""), "file", r"."),
     Case("sbd-random-bytes", "unreadable", _write("ramses-2017-250-0-1.sbd", _RANDOM), "file", r"."),
+    Case("cac-wrong-sensor-sizes", "wrong cache", _wrong_cache, "file", r"sensor-list cache \w+\.cac is wrong",
+         costs_all=True),
     Case("log-curr-time-2300", "absurd time", _log_edit(b"Jul 19 15:41:50 2012", b"Jul 19 15:41:50 2300"),
          "record", r"Curr Time .* is not between 1990 and 2100"),
     Case("log-curr-time-0001", "absurd time", _log_edit(b"Jul 19 15:41:50 2012", b"Jul 19 15:41:50 0001"),

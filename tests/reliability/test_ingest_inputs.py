@@ -11,11 +11,12 @@ import pandas as pd
 import pytest
 
 from pipeline.ingest import ingest
+from pipeline.ingest.files import read_header
 from tests.reliability.bad_inputs import CAC, CASES, Case, base_archive
 
 
 def _ingest(archive, out):
-    ingest([archive], "dep", out, cache_dirs=[CAC])
+    ingest([archive], "dep", out, cache_dirs=[archive / "cac" if (archive / "cac").is_dir() else CAC])
     d = out / "dep"
     return pd.read_parquet(d / "surfacings.parquet"), pd.read_parquet(d / "rejects.parquet"), \
         pd.read_parquet(d / "segments.parquet")
@@ -38,6 +39,12 @@ def test_bad_input_is_a_reject_and_costs_nothing_else(case: Case, intact, tmp_pa
     hit = mine[(mine["kind"] == case.kind) & mine["reason"].str.contains(case.reason, regex=True)]
     assert len(hit), f"{case.name}: no {case.kind} reject matching {case.reason!r}; got\n{mine.to_string()}"
     assert mine["position"].str.len().gt(0).all() and mine["reason"].str.len().gt(10).all()
+    if case.costs_all:  # every binary using the damaged cache is a file reject, none is read
+        crc = read_header(victim)["sensor_list_crc"]
+        users = {str(p) for p in (tmp_path / "archive").glob("*.[st]bd")
+                 if read_header(p).get("sensor_list_factored") == "1" and read_header(p)["sensor_list_crc"] == crc}
+        assert len(users) > 10 and users <= set(rej.loc[rej["kind"] == "file", "source_file"])
+        return
     others = surf0[surf0["source_file"] != str(victim).replace(str(tmp_path), "")]
     kept = surf[surf["source_file"] != str(victim)]
     key = ["mission", "time_utc", "gps_lat_deg", "gps_lon_deg"]
