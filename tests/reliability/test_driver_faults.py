@@ -129,3 +129,24 @@ def test_an_output_changed_in_place_with_its_mtime_kept_is_recomputed(base, root
     assert s.ok, s.render()
     assert ran(s)["replay"] == [mission]
     assert_same_tables(clean(base), dep)
+
+
+def test_a_cluster_that_lost_every_worker_is_reported_not_waited_for(monkeypatch):
+    """Tasks held by a cluster without workers come back as failed within the bound (here 2 s),
+    saying they were lost; the executor then starts a fresh cluster for the next task."""
+    from pipeline.errors import PipelineError
+    from pipeline.run import executor as ex_mod
+
+    monkeypatch.setattr(ex_mod, "LOST_AFTER_S", 2.0)
+    monkeypatch.setattr(ex_mod, "POLL_S", 0.2)
+    with ex_mod.Executor("local", n_workers=1) as ex:
+        futures = ex.submit_all(time.sleep, [(60,), (60,)])
+        time.sleep(1.0)
+        ex._cluster.scale(0)  # every worker leaves; nothing will run the tasks
+        t0 = time.monotonic()
+        results = list(ex.as_completed(futures))
+        assert time.monotonic() - t0 < 30
+        for f in results:
+            with pytest.raises(PipelineError, match="lost: the dask cluster"):
+                f.result()
+        assert next(iter(ex.as_completed(ex.submit_all(os.getpid, [(), ()])))).result() != os.getpid()
