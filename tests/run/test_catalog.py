@@ -132,7 +132,7 @@ def test_catalog_descriptors_load():
         assert dep.archive and dep.ocean.location in ("glob", "synthetic", "file")
 
 
-def test_ocean_templates_resolve_and_obey_the_roots(tmp_path):
+def test_ocean_templates_resolve_and_are_read_anywhere(tmp_path):
     def load(path: str):
         return load_descriptor(_write(tmp_path, f'name = "x"\narchive = "archive"\n[ocean]\nlocation = "template"\n'
                                                 f'path = "{path}"\n'))
