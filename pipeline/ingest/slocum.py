@@ -117,9 +117,11 @@ def check_cycles(data: bytes, start: int, n_state_bytes: int, byte_sizes: Sequen
         walk stops early, why (truncated inside a cycle, or no separator after a cycle: the
         structure is corrupt from there on). Linear in the file size.
     """
-    from dbdreader._dbdreader import _build_chunk_lut
-
-    lut = _build_chunk_lut(n_state_bytes, len(byte_sizes), list(byte_sizes))
+    # lut[b][x]: data bytes announced by state byte b holding x (4 sensors, 2 bits each, MSB first,
+    # 2 = updated); built here rather than taken from dbdreader's private helper
+    lut = [[sum(byte_sizes[4 * b + k] for k in range(4)
+                if 4 * b + k < len(byte_sizes) and (x >> (6 - 2 * k)) & 3 == 2) for x in range(256)]
+           for b in range(n_state_bytes)]
     size, pos, n = len(data), start + 17, 0
     chunk: dict[bytes, int] = {}  # data bytes announced by a cycle's state bytes (few distinct ones)
     if size < pos:
