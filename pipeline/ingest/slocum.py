@@ -16,6 +16,7 @@ the file and the cycle number. A header-only file is a file reject.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -105,6 +106,15 @@ def dbd_class(memo: dict[tuple[str, str], tuple[list, list]]) -> type:
 FileRead = tuple[dict[str, tuple[np.ndarray, np.ndarray]] | None, str, str | None, str | None, list[dict]]
 
 
+@functools.lru_cache(maxsize=64)
+def _chunk_table(n_state_bytes: int, byte_sizes: tuple[int, ...]) -> list[list[int]]:
+    """``[b][x]``: the data bytes announced by state byte ``b`` holding ``x`` (4 sensors of 2 bits
+    each, most significant first; 2 = updated). One per sensor list (files of a mission share it)."""
+    n = len(byte_sizes)
+    return [[sum(byte_sizes[4 * b + k] for k in range(4) if 4 * b + k < n and (x >> (6 - 2 * k)) & 3 == 2)
+             for x in range(256)] for b in range(n_state_bytes)]
+
+
 def check_cycles(data: bytes, start: int, n_state_bytes: int, byte_sizes: Sequence[int]) -> tuple[int, str | None]:
     """Walk the data cycles of a decoded Slocum binary (``data``: its bytes, ``start``: where the
     binary part begins, i.e. the 17-byte known cycle).
@@ -117,11 +127,7 @@ def check_cycles(data: bytes, start: int, n_state_bytes: int, byte_sizes: Sequen
         walk stops early, why (truncated inside a cycle, or no separator after a cycle: the
         structure is corrupt from there on). Linear in the file size.
     """
-    # lut[b][x]: data bytes announced by state byte b holding x (4 sensors, 2 bits each, MSB first,
-    # 2 = updated); built here rather than taken from dbdreader's private helper
-    lut = [[sum(byte_sizes[4 * b + k] for k in range(4)
-                if 4 * b + k < len(byte_sizes) and (x >> (6 - 2 * k)) & 3 == 2) for x in range(256)]
-           for b in range(n_state_bytes)]
+    lut = _chunk_table(n_state_bytes, tuple(byte_sizes))
     size, pos, n = len(data), start + 17, 0
     chunk: dict[bytes, int] = {}  # data bytes announced by a cycle's state bytes (few distinct ones)
     if size < pos:
