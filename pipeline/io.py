@@ -14,6 +14,8 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from pipeline.errors import CorruptFileError
+
 
 _UMASK = os.umask(0)
 os.umask(_UMASK)
@@ -38,6 +40,16 @@ def atomic_path(final: str | os.PathLike) -> Iterator[Path]:
         tmp_path.unlink(missing_ok=True)
 
 
+def remove_stale_tmp(folder: str | os.PathLike) -> list[Path]:
+    """Delete the temporary files :func:`atomic_path` leaves when its process is killed mid-write
+    (``.<name>.<random>.tmp``) anywhere under ``folder``; returns them. Call it only while holding
+    the lock of whoever writes there (no write can be in progress)."""
+    found = sorted(p for p in Path(folder).rglob(".*.tmp") if p.is_file()) if Path(folder).is_dir() else []
+    for p in found:
+        p.unlink(missing_ok=True)
+    return found
+
+
 def write_table(df: pd.DataFrame, path: str | os.PathLike, schema: pa.Schema) -> Path:
     """Write ``df`` as Parquet with exactly ``schema`` (columns in schema order), atomically."""
     missing = [n for n in schema.names if n not in df.columns]
@@ -51,8 +63,20 @@ def write_table(df: pd.DataFrame, path: str | os.PathLike, schema: pa.Schema) ->
 
 
 def read_table(path: str | os.PathLike) -> pd.DataFrame:
-    """Read a Parquet table written by :func:`write_table`."""
-    return pq.read_table(path).to_pandas()
+    """Read a Parquet table written by :func:`write_table`.
+
+    Raises
+    ------
+    CorruptFileError
+        When the file exists but is not a readable Parquet table (named, with what to do).
+    """
+    try:
+        return pq.read_table(path).to_pandas()
+    except (pa.ArrowException, OSError) as exc:
+        if not Path(path).is_file():
+            raise
+        raise CorruptFileError(f"{path}: not a readable Parquet table ({type(exc).__name__}: {exc}); delete it "
+                               "and run again (`run` recomputes what wrote it)") from None
 
 
 def write_json(obj, path: str | os.PathLike) -> Path:

@@ -15,6 +15,7 @@ from pipeline.ingest.firmware import depth_series
 from pipeline.ingest.dives import MAX_SPEED_MPS, dive_columns
 from pipeline.ingest.files import glider_of
 from pipeline.ingest.reasons import binary_reasons
+from pipeline.ingest.files import utc_from_s as _utc
 from pipeline.schema import SEGMENTS, SENSORS, SURFACINGS
 
 
@@ -34,12 +35,10 @@ class SurfacingRules:
     water_v_lead_s: float = 120.0
 
 
-def _utc(seconds: np.ndarray) -> pd.DatetimeIndex:
-    return pd.to_datetime(np.round(np.asarray(seconds, float) * 1e9).astype("int64"), utc=True)
-
-
 def _iso(seconds: float) -> str:
-    return pd.Timestamp(round(seconds * 1e9), tz="UTC").isoformat()
+    """s since 1970 -> ISO 8601 UTC, or the number itself when it is not a representable time."""
+    t = _utc(np.array([seconds]))[0]
+    return f"{seconds!r} s" if pd.isna(t) else t.isoformat()
 
 
 

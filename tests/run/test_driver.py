@@ -148,7 +148,7 @@ def clean(base) -> Path:
 
 
 def mission_files(root: Path) -> dict[str, list[Path]]:
-    groups = group_by_mission([root / "out" / "_generated" / "tiny" / "archive"])
+    groups = group_by_mission([root / "out" / "_generated" / "seed-7" / "tiny" / "archive"])
     return {m: fs for m, fs in groups.items() if m not in ("", "_unassigned")}
 
 
@@ -213,7 +213,8 @@ def test_scale_out_on_a_real_dask_cluster_equals_sync(base, fresh, tmp_path):
     root = fresh
     port = _free_port()
     dask = str(Path(sys.executable).with_name("dask"))
-    env = dict(os.environ, OPENBLAS_NUM_THREADS="1")
+    # the workers run the code under test (this checkout), whatever the venv was installed from
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1", PYTHONPATH=str(Path(__file__).resolve().parents[2]))
     procs = [subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)]
     try:
@@ -326,8 +327,8 @@ def test_missions_filter_and_unknown_mission(root):
 def test_mission_removed_from_the_archive_is_pruned(root):
     # the same deployment described by its archive (a simulated one would regenerate the files)
     (root / "plain.toml").write_text(
-        'name = "tiny"\narchive = "out/_generated/tiny/archive"\noutput = "out"\n'
-        '[ocean]\nname = "tiny-model"\nlocation = "glob"\npath = "out/_generated/tiny/ocean/*.nc"\n')
+        'name = "tiny"\narchive = "out/_generated/seed-7/tiny/archive"\noutput = "out"\n'
+        '[ocean]\nname = "tiny-model"\nlocation = "glob"\npath = "out/_generated/seed-7/tiny/ocean/*.nc"\n')
     s = run([root / "plain.toml"], scheduler="sync")
     assert s.ok and ran(s) == {}, s.render()
     files = mission_files(root)
