@@ -38,12 +38,21 @@ def atomic_path(final: str | os.PathLike) -> Iterator[Path]:
         tmp_path.unlink(missing_ok=True)
 
 
-def write_table(df: pd.DataFrame, path: str | os.PathLike, schema: pa.Schema) -> Path:
-    """Write ``df`` as Parquet with exactly ``schema`` (columns in schema order), atomically."""
+#: Parquet key-value metadata: the archive folder that a table's ``source_file`` paths are relative to
+ARCHIVE_ROOT_KEY = "glider_replay:archive_root"
+
+
+def write_table(df: pd.DataFrame, path: str | os.PathLike, schema: pa.Schema,
+                metadata: dict[str, str] | None = None) -> Path:
+    """Write ``df`` as Parquet with exactly ``schema`` (columns in schema order), atomically;
+    ``metadata`` goes into the file's key-value metadata beside pandas' own."""
     missing = [n for n in schema.names if n not in df.columns]
     if missing:
         raise ValueError(f"table for {path} lacks columns {missing}")
     table = pa.Table.from_pandas(df[schema.names], schema=schema, preserve_index=False)
+    if metadata:
+        table = table.replace_schema_metadata({**(table.schema.metadata or {}),
+                                               **{k.encode(): v.encode() for k, v in metadata.items()}})
     path = Path(path)
     with atomic_path(path) as tmp:
         pq.write_table(table, tmp, compression="zstd")
@@ -53,6 +62,13 @@ def write_table(df: pd.DataFrame, path: str | os.PathLike, schema: pa.Schema) ->
 def read_table(path: str | os.PathLike) -> pd.DataFrame:
     """Read a Parquet table written by :func:`write_table`."""
     return pq.read_table(path).to_pandas()
+
+
+def archive_root(path: str | os.PathLike) -> str | None:
+    """The archive root recorded in a table written by ingest (``ARCHIVE_ROOT_KEY``), or None."""
+    meta = pq.read_schema(path).metadata or {}
+    value = meta.get(ARCHIVE_ROOT_KEY.encode())
+    return value.decode() if value is not None else None
 
 
 def write_json(obj, path: str | os.PathLike) -> Path:

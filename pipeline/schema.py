@@ -205,7 +205,7 @@ SETTINGS = Table(
 
 NAVIGATION = Table(
     "navigation",
-    "navigation.parquet",
+    "navigation/<mission>.parquet",
     "The glider's navigation records of the Slocum flight binaries (one row per record with any of "
     "m_lat, m_lon, m_depth, m_heading, m_pitch, m_roll), converted; empty for Dockserver-only missions.",
     _ID
@@ -267,7 +267,7 @@ REPLAY = Table(
 
 TRACKS = Table(
     "tracks",
-    "replay/<mission>.tracks.parquet",
+    "tracks/<mission>.parquet",
     "The replayed flight towards A_ocean through the ocean model, sampled along each segment's sawtooth.",
     (
         Col("deployment", STR, "", "deployment name"),
@@ -420,8 +420,11 @@ def render_markdown() -> str:
         "",
         "Generated from `pipeline/schema.py` (`python -m pipeline.schema > docs/schema.md`).",
         "Times are `timestamp[ns, UTC]`; latitudes and longitudes are WGS84 decimal degrees;",
-        "bearings are clockwise from true north. Files live under `DIR/<deployment>/`; the",
-        "per-mission partitions under `missions/<mission>/` hold the same columns.",
+        "bearings are clockwise from true north. Files live under `DIR/<deployment>/`",
+        "(`pipeline.layout.DeploymentLayout`): a deployment table `<table>.parquet` holds every mission,",
+        "its per-mission partitions `<table>/<mission>.parquet` the same columns (one table per folder).",
+        "`source_file` is relative to the archive root recorded in the file's Parquet metadata",
+        "(key `glider_replay:archive_root`; `pipeline.io.archive_root(path)` reads it).",
         "",
     ]
     for t in TABLES:

@@ -9,7 +9,7 @@ from pathlib import Path
 def register(sub) -> None:
     p = sub.add_parser(
         "export", help="write a Rerun recording and an MCAP file per mission from the replay outputs",
-        description="Reads DIR/NAME/replay/<mission>.parquet, <mission>.tracks.parquet and DIR/NAME/surfacings.parquet; "
+        description="Reads DIR/NAME/replay/<mission>.parquet, tracks/<mission>.parquet and DIR/NAME/surfacings.parquet; "
                     "writes DIR/NAME/replays/<mission>.rrd (Rerun, blueprint embedded), <mission>.mcap (Foxglove) "
                     "and replays/foxglove_layout.json.")
     p.add_argument("deployment_dir", type=Path, metavar="DIR/NAME", help="deployment output directory")

@@ -9,7 +9,7 @@ from pathlib import Path
 def register(sub) -> None:
     p = sub.add_parser(
         "fetch", help="fetch (once) the ocean-model currents each mission's segments need",
-        description="Reads DIR/NAME/missions/<mission>/segments.parquet and the ocean SOURCE; writes the subsets "
+        description="Reads DIR/NAME/segments/<mission>.parquet and the ocean SOURCE; writes the subsets "
                     "(snapshots around each segment, its box + margin, depths below its dive) to the cache "
                     "directory as NetCDF and DIR/NAME/ocean/<mission>.json (what, from where, coverage, sha256, "
                     "per-segment coverage). A re-run reads nothing already cached.")

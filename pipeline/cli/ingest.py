@@ -11,7 +11,7 @@ DESCRIPTION = """\
 Reads SOURCE files and folders (any mix): Slocum binaries .sbd .tbd .dbd .ebd .mbd .nbd and
 compressed .scd .tcd .dcd .ecd .mcd .ncd (with their .cac/.ccc sensor caches), Dockserver
 surface-dialog logs (*.log) and mission files (goto_l*.ma, *.mi). Writes under OUT/NAME/:
-missions/<mission>/{surfacings,segments,rejects,sensors}.parquet and the deployment tables
+{surfacings,segments,rejects,sensors,navigation}/<mission>.parquet and the deployment tables
 surfacings, segments, rejects, sensors, waypoints, settings (.parquet; columns in docs/schema.md).
 Caches are searched in every --cache-dir, else beside the data (., cac/, cache/, ../cac, ...).
 When caches are missing, the other files are still ingested, the files needing them are

@@ -11,9 +11,9 @@ from pipeline.config import ReplayParams
 def register(sub) -> None:
     p = sub.add_parser(
         "replay", help="replay on-board and ocean-model aiming on every segment",
-        description="Reads DIR/NAME/missions/<mission>/segments.parquet (ingest), settings.parquet and the "
+        description="Reads DIR/NAME/segments/<mission>.parquet (ingest), settings.parquet and the "
                     "mission's fetched ocean source (DIR/NAME/ocean/<mission>.json, or --ocean); writes "
-                    "DIR/NAME/replay/<mission>.parquet (one row per segment) and <mission>.tracks.parquet.")
+                    "DIR/NAME/replay/<mission>.parquet (one row per segment) and DIR/NAME/tracks/<mission>.parquet.")
     p.add_argument("deployment_dir", type=Path, help="DIR/NAME, the deployment's output folder")
     p.add_argument("--mission", action="append", dest="missions", metavar="M",
                    help="mission id to replay (repeatable; default: all)")

@@ -1,5 +1,5 @@
 """Replay export: a Rerun recording (``.rrd``) and an MCAP file (``.mcap``, Foxglove) per mission,
-written from ``replay/<mission>.parquet`` + ``.tracks.parquet`` and ``surfacings.parquet``;
+written from ``replay/<mission>.parquet`` + ``tracks/<mission>.parquet`` and ``surfacings.parquet``;
 ``verify`` checks them with the Rerun CLI, ``view`` opens or screenshots a recording.
 Entity paths and topics: ``docs/entities.md``. :func:`export_og1` writes the OG1 1.0 NetCDF and
 the IOOS Glider DAC depth-averaged current per glider (``netcdf/``)."""

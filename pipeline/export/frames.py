@@ -1,7 +1,7 @@
 """Inputs of the replay export and the geometry both writers draw, computed once per mission.
 
 A mission's export reads ``replay/<mission>.parquet`` (REPLAY, one row per segment),
-``replay/<mission>.tracks.parquet`` (TRACKS, the flown sawtooth) and the deployment's
+``tracks/<mission>.parquet`` (TRACKS, the flown sawtooth) and the deployment's
 ``surfacings.parquet`` (SURFACINGS). :func:`mission_geometry` derives, vectorised, what the Rerun
 and MCAP writers need: local ENU coordinates (metres east/north of the mission's first L, z =
 -depth), the UKF 3-sigma ellipse as a lat/lon polygon and as an ellipsoid, its ENU covariance,
@@ -22,6 +22,7 @@ import pandas as pd
 from pipeline import __version__, geo
 from pipeline.errors import ReplayError
 from pipeline.io import read_json, read_table
+from pipeline.layout import DeploymentLayout
 from pipeline.schema import REPLAY, SURFACINGS, TRACKS
 
 #: vertices of the 3-sigma ellipse polygon (closed: the first vertex is repeated)
@@ -84,12 +85,6 @@ class MissionGeometry:
     aim_bearing_difference_deg: np.ndarray
 
 
-def replay_missions(deployment_dir: Path) -> list[str]:
-    """Missions with a replay table under ``deployment_dir/replay/``, sorted."""
-    files = sorted(Path(deployment_dir, "replay").glob("*.parquet"))
-    return [f.name[: -len(".parquet")] for f in files if not f.name.endswith(".tracks.parquet")]
-
-
 def _read(path: Path, names: list[str], what: str) -> pd.DataFrame:
     if not path.is_file():
         raise ReplayError(f"{path}: {what} not found; run `python -m pipeline replay {path.parents[1]}` first")
@@ -109,11 +104,11 @@ def load_mission(deployment_dir: Path, mission: str) -> MissionInputs:
         A table is missing, lacks columns, or the tracks name segments the replay has not.
     """
     deployment_dir = Path(deployment_dir)
-    rep_path = deployment_dir / "replay" / f"{mission}.parquet"
-    trk_path = deployment_dir / "replay" / f"{mission}.tracks.parquet"
+    layout = DeploymentLayout(deployment_dir)
+    rep_path, trk_path = layout.replay(mission), layout.tracks(mission)
     replay = _read(rep_path, REPLAY.names, "replay table")
     tracks = _read(trk_path, TRACKS.names, "replay tracks")
-    surf = _read(deployment_dir / SURFACINGS.path, SURFACINGS.names, "surfacings table")
+    surf = _read(layout.table(SURFACINGS), SURFACINGS.names, "surfacings table")
     replay = replay.sort_values("segment_id", kind="stable").reset_index(drop=True)
     tracks = tracks.sort_values(["segment_id", "time_utc"], kind="stable").reset_index(drop=True)
     surf = surf[surf["mission"] == mission].sort_values("surfacing_id", kind="stable").reset_index(drop=True)
@@ -124,7 +119,7 @@ def load_mission(deployment_dir: Path, mission: str) -> MissionInputs:
         raise ReplayError(f"{trk_path}: samples of segments {stray[:5].tolist()} that {rep_path.name} lacks; "
                           "rerun the replay stage so both files come from one run")
     deployment = str(replay["deployment"].iloc[0]) if len(replay) else deployment_dir.name
-    fetched = deployment_dir / "ocean" / f"{mission}.json"
+    fetched = layout.ocean_record(mission)
     return MissionInputs(deployment, mission, replay, tracks, surf, read_json(fetched) if fetched.is_file() else {})
 
 

@@ -4,7 +4,7 @@ One file ``netcdf/<id>.nc`` per glider of a deployment, ``<id> = <glider>_<start
 ``<platform_serial>_<start_date>_<data_mode>``; the archive has no serial number, so the glider
 name stands for it as the format allows). Its ``N_MEASUREMENTS`` records, in time order, are
 
-* the glider's navigation records (``missions/<m>/navigation.parquet``: TIME, LATITUDE,
+* the glider's navigation records (``navigation/<m>.parquet``: TIME, LATITUDE,
   LONGITUDE, DEPTH, HEADING, PITCH, ROLL, WAYPOINT_*; empty for Dockserver-only archives), and
 * its good GPS fixes (first and last of every surfacing: TIME_GPS, LATITUDE_GPS, LONGITUDE_GPS,
   also as TIME / LATITUDE / LONGITUDE with DEPTH 0, the glider being at the surface), the first
@@ -31,6 +31,7 @@ import pandas as pd
 from pipeline import __version__
 from pipeline.errors import ReplayError
 from pipeline.io import atomic_path, read_table
+from pipeline.layout import DeploymentLayout
 from pipeline.schema import NAVIGATION, REPLAY, SURFACINGS, VOCABULARY, utc_ns
 
 FILL = -9999.9
@@ -91,13 +92,13 @@ def _seconds(values) -> np.ndarray:
 
 def glider_tables(deployment_dir: Path, glider: str) -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFrame]:
     """(navigation, surfacings, replay) rows of one glider, time-ordered."""
-    d = Path(deployment_dir)
-    surf = read_table(d / SURFACINGS.path)
+    lay = DeploymentLayout(deployment_dir)
+    surf = read_table(lay.table(SURFACINGS))
     surf = surf[surf["glider"] == glider].sort_values("time_utc", kind="stable").reset_index(drop=True)
     missions = sorted(set(surf["mission"]))
-    navs = [read_table(p) for m in missions if (p := d / "missions" / m / NAVIGATION.path).is_file()]
+    navs = [read_table(p) for m in missions if (p := lay.part(NAVIGATION, m)).is_file()]
     nav = pd.concat([n for n in navs if len(n)] or [NAVIGATION.schema.empty_table().to_pandas()], ignore_index=True)
-    reps = [read_table(p) for m in missions if (p := d / "replay" / f"{m}.parquet").is_file()]
+    reps = [read_table(p) for m in missions if (p := lay.replay(m)).is_file()]
     rep = pd.concat([r for r in reps if len(r)] or [REPLAY.schema.empty_table().to_pandas()], ignore_index=True)
     return (nav.sort_values("time_utc", kind="stable").reset_index(drop=True), surf,
             rep.sort_values("start_time_utc", kind="stable").reset_index(drop=True))
@@ -315,7 +316,7 @@ def write_dac_current(path: Path, glider: str, surf: pd.DataFrame) -> Path:
 
 def gliders(deployment_dir: Path) -> list[str]:
     """Gliders with surfacings in the deployment, sorted."""
-    surf = read_table(Path(deployment_dir) / SURFACINGS.path)
+    surf = read_table(DeploymentLayout(deployment_dir).table(SURFACINGS))
     return sorted(set(surf["glider"].astype(str)))
 
 
@@ -330,11 +331,12 @@ def export_og1(deployment_dir: Path, gliders_: Collection[str] | None = None,
         No surfacings table, or a glider with nothing to export.
     """
     d = Path(deployment_dir)
-    if not (d / SURFACINGS.path).is_file():
-        raise ReplayError(f"{d / SURFACINGS.path}: not found; run `python -m pipeline ingest` first")
+    lay = DeploymentLayout(d)
+    if not lay.table(SURFACINGS).is_file():
+        raise ReplayError(f"{lay.table(SURFACINGS)}: not found; run `python -m pipeline ingest` first")
     out: list[Path] = []
     for glider in sorted(gliders_) if gliders_ is not None else gliders(d):
         nav, surf, rep = glider_tables(d, glider)
-        out.append(write_og1(d / "netcdf", d.name, glider, nav, surf, rep, metadata))
-        out.append(write_dac_current(d / "netcdf" / f"{glider}_depth_averaged_current.nc", glider, surf))
+        out.append(write_og1(lay.netcdf_dir, d.name, glider, nav, surf, rep, metadata))
+        out.append(write_dac_current(lay.netcdf_dir / f"{glider}_depth_averaged_current.nc", glider, surf))
     return out

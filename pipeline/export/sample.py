@@ -15,6 +15,7 @@ import pandas as pd
 
 from pipeline import geo
 from pipeline.io import write_table
+from pipeline.layout import DeploymentLayout
 from pipeline.replay.flight import sawtooth_depth_m
 from pipeline.schema import REPLAY, SURFACINGS, TRACKS
 
@@ -151,7 +152,8 @@ def write_synthetic(deployment_dir: Path, n_segments: int = 12, **kwargs) -> str
     """Write a synthetic mission's replay outputs under ``deployment_dir``; returns the mission id."""
     replay, tracks, surf = synthetic_mission(n_segments, deployment=Path(deployment_dir).name, **kwargs)
     mission = str(replay["mission"].iloc[0])
-    write_table(replay, Path(deployment_dir, "replay", f"{mission}.parquet"), REPLAY.schema)
-    write_table(tracks, Path(deployment_dir, "replay", f"{mission}.tracks.parquet"), TRACKS.schema)
-    write_table(surf, Path(deployment_dir, SURFACINGS.path), SURFACINGS.schema)
+    layout = DeploymentLayout(deployment_dir)
+    write_table(replay, layout.replay(mission), REPLAY.schema)
+    write_table(tracks, layout.tracks(mission), TRACKS.schema)
+    write_table(surf, layout.table(SURFACINGS), SURFACINGS.schema)
     return mission

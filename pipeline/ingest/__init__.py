@@ -1,5 +1,5 @@
 """Ingest: Slocum binaries (dbdreader), Dockserver surface dialogs and mission files into
-per-mission Parquet partitions (``missions/<mission>/``) and deployment tables.
+per-mission Parquet partitions (``<table>/<mission>.parquet``) and deployment tables.
 
 Public API: :func:`discover`, :func:`group_by_mission`, :func:`ingest`, :func:`aggregate`,
 :class:`IngestResult`, :class:`SurfacingRules`. Conventions: ``docs/ingest.md``.

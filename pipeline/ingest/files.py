@@ -16,6 +16,7 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 
 from pipeline.errors import IngestError
+from pipeline.layout import UNASSIGNED
 from pipeline.types import SourceKind
 
 #: Slocum binary extensions (lower case): engineering (flight) and science files, plain and compressed
@@ -24,9 +25,8 @@ SCI_EXT = frozenset({"tbd", "ebd", "nbd", "tcd", "ecd", "ncd"})
 SLOCUM_EXT = ENG_EXT | SCI_EXT
 CACHE_EXT = frozenset({"cac", "ccc"})
 
-#: mission key of deployment-level files (.ma / .mi) and of files that belong to no mission
+#: mission key of deployment-level files (.ma / .mi); files of no mission are under ``UNASSIGNED``
 DEPLOYMENT_KEY = ""
-UNASSIGNED = "_unassigned"
 
 _LONG_NAME = re.compile(r"^(?P<mission>[A-Za-z0-9_][A-Za-z0-9_\-]*-\d{4}-\d{1,3}-\d+)-\d+$")
 _MISSION_NUM = re.compile(r"(?<![A-Za-z0-9_\-])([A-Za-z0-9_][A-Za-z0-9_\-]*-\d{4}-\d{1,3}-\d+)(?:-\d+)?")
@@ -89,6 +89,18 @@ def discover(sources: Sequence[Path | str]) -> list[Path]:
         else:
             raise IngestError(f"{src}: no such file or directory; pass existing files or folders as SOURCE")
     return sorted(found)
+
+
+def archive_root(sources: Sequence[Path | str]) -> Path:
+    """The one folder that every source lies under (a folder source itself, a file source's
+    folder): the root that tables' ``source_file`` paths are written relative to."""
+    dirs = [os.path.abspath(s) if Path(s).is_dir() else os.path.dirname(os.path.abspath(s)) for s in sources]
+    return Path(os.path.commonpath(dirs)) if dirs else Path(os.getcwd())
+
+
+def relative_source(path: str, root: Path) -> str:
+    """``path`` relative to the archive ``root``, with ``/`` separators ("" stays "")."""
+    return Path(os.path.relpath(path, root)).as_posix() if path else path
 
 
 def mission_from_name(path: Path) -> str | None:
@@ -180,7 +192,7 @@ def group_by_mission(sources: Sequence[Path | str], cache_dirs: Sequence[Path | 
     the first ``MissionNum:`` / ``Vehicle Name`` of a Dockserver log).
 
     Mission files (.ma / .mi) are under the key ``""`` (deployment level); files whose mission
-    cannot be told are under ``"_unassigned"``. ``cache_dirs`` is accepted for symmetry with
+    cannot be told are under ``UNASSIGNED``. ``cache_dirs`` is accepted for symmetry with
     :func:`pipeline.ingest.ingest` (headers are plain text and need no cache).
     """
     from pipeline.ingest.dockserver import log_missions

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import os
 from collections.abc import Collection, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
@@ -14,22 +15,24 @@ import pandas as pd
 from pipeline.errors import MissingCacheError
 from pipeline.ingest.build import SurfacingRules, binary_surfacings, finish_surfacings, order_surfacings, segments
 from pipeline.ingest.dockserver import SAME_FIX_S, parse_log
-from pipeline.ingest.files import (UNASSIGNED, CacheDir, classify, discover, file_mission, find_cache_dirs, mission_order,
+from pipeline.ingest.files import (UNASSIGNED, CacheDir, archive_root, classify, discover, file_mission, find_cache_dirs,
+                                   mission_order, relative_source,
                                    previous_missions)
 from pipeline.ingest.firmware import carry_forward
 from pipeline.ingest.missions import parse_mission_file
 from pipeline.ingest.navigation import navigation
 from pipeline.ingest.slocum import read_binaries
-from pipeline.io import read_table, write_table
+from pipeline.io import ARCHIVE_ROOT_KEY, read_table, write_table
+from pipeline.io import archive_root as recorded_root
+from pipeline.layout import INGEST_PARTS, DeploymentLayout
 from pipeline.schema import NAVIGATION, REJECTS, SEGMENTS, SENSORS, SETTINGS, SURFACINGS, WAYPOINTS, Table, empty_frame
 
 log = logging.getLogger(__name__)
 
 #: a dialog surfacing within this of a binary surfacing's fixes is the same surfacing
 MERGE_S = 600.0
+#: partition tables with a deployment-level concatenation (navigation has none: large, read per mission)
 _PARTS = (SURFACINGS, SEGMENTS, REJECTS, SENSORS)
-#: partition tables with no deployment-level concatenation (large, read per mission)
-_PARTITION_ONLY = (NAVIGATION,)
 
 
 @dataclass
@@ -235,7 +238,8 @@ def _mission_tables(mission: str, got: _Collected, series, deployment: str, rule
 
 
 def ingest(sources: Sequence[Path | str], deployment: str, out_dir: Path, cache_dirs: Sequence[Path | str] = (),
-           missions: Collection[str] | None = None, rules: SurfacingRules = SurfacingRules()) -> IngestResult:
+           missions: Collection[str] | None = None, rules: SurfacingRules = SurfacingRules(),
+           root: Path | None = None) -> IngestResult:
     """Ingest Slocum binaries, Dockserver logs and mission files into ``out_dir/deployment``.
 
     Parameters
@@ -246,14 +250,19 @@ def ingest(sources: Sequence[Path | str], deployment: str, out_dir: Path, cache_
     cache_dirs : folders with .cac/.ccc caches; empty: search beside the data
     missions : only these missions (their partitions are rewritten, the others kept)
     rules : how fixes are grouped into surfacings
+    root : the archive root that ``source_file`` is written relative to (recorded in each table's
+        Parquet metadata, key ``glider_replay:archive_root``); default: the folder every source lies
+        under. The driver passes the deployment's archive root, so one-mission ingests agree.
 
-    Writes ``missions/<mission>/{surfacings,segments,rejects,sensors}.parquet``,
+    Writes ``<table>/<mission>.parquet`` for surfacings, segments, rejects, sensors, navigation,
     ``waypoints.parquet`` / ``settings.parquet`` from the mission files (kept as they are when
     ``missions`` is given and no mission file is among the sources), then :func:`aggregate`.
     Files needing a missing cache are rejects and are listed in ``IngestResult.missing_caches``
     (``missing_cache_error()``; the CLI exits with status 2 then).
     """
     dep_dir = Path(out_dir) / deployment
+    layout = DeploymentLayout(dep_dir)
+    root = Path(root) if root is not None else archive_root(sources)
     files = discover(sources)
     kinds = {p: classify(p) for p in files}
     slocum = [p for p in files if kinds[p] == "slocum"]
@@ -303,14 +312,15 @@ def ingest(sources: Sequence[Path | str], deployment: str, out_dir: Path, cache_
         res.n_rejected_files += int((t[REJECTS.name]["kind"] == "file").sum())
         if m != UNASSIGNED:
             res.missions.append(m)
-    jobs = [(t[tab.name], dep_dir / "missions" / m / tab.path, tab.schema) for m, t in fresh.items() for tab in _PARTS + _PARTITION_ONLY]
+    jobs = [(_relative(t[tab.name], root), layout.part(tab, m), tab.schema, root) for m, t in fresh.items()
+            for tab in INGEST_PARTS]
     if mission_files or missions is None:  # a one-mission ingest without mission files keeps them
-        jobs += [(_frame(WAYPOINTS, pd.concat(wpts, ignore_index=True) if wpts else []), dep_dir / WAYPOINTS.path,
-                  WAYPOINTS.schema),
-                 (_frame(SETTINGS, pd.concat(sets, ignore_index=True) if sets else []), dep_dir / SETTINGS.path,
-                  SETTINGS.schema)]
+        jobs += [(_relative(_frame(WAYPOINTS, pd.concat(wpts, ignore_index=True) if wpts else []), root),
+                  layout.table(WAYPOINTS), WAYPOINTS.schema, root),
+                 (_relative(_frame(SETTINGS, pd.concat(sets, ignore_index=True) if sets else []), root),
+                  layout.table(SETTINGS), SETTINGS.schema, root)]
     _write_all(jobs)
-    _aggregate(dep_dir, fresh)
+    _aggregate(layout, {m: {k: _relative(df, root) for k, df in t.items()} for m, t in fresh.items()}, root)
     _log_counts(res, fresh)
     return res
 
@@ -329,34 +339,47 @@ def _log_counts(res: IngestResult, fresh: dict[str, dict[str, pd.DataFrame]]) ->
         log.warning("%s", res.missing_cache_error())
 
 
-def _write_all(jobs: list[tuple[pd.DataFrame, Path, object]]) -> None:
-    """Write tables atomically, a few at a time (Parquet encoding and fsync release the GIL)."""
+def _relative(df: pd.DataFrame, root: Path) -> pd.DataFrame:
+    """``df`` with ``source_file`` relative to the archive ``root`` (absolute paths are machine-specific)."""
+    if "source_file" not in df.columns or not len(df):
+        return df
+    return df.assign(source_file=[relative_source(s, root) if os.path.isabs(s) else s for s in df["source_file"]])
+
+
+def _write_all(jobs: list[tuple[pd.DataFrame, Path, object, Path | None]]) -> None:
+    """Write ``(frame, path, schema, root)`` tables atomically, a few at a time (Parquet encoding and
+    fsync release the GIL); a table with ``source_file`` records ``root`` as the archive root of its paths."""
     with ThreadPoolExecutor(max_workers=4) as pool:
-        for f in [pool.submit(write_table, df, path, schema) for df, path, schema in jobs]:
+        for f in [pool.submit(write_table, df, path, schema,
+                              {ARCHIVE_ROOT_KEY: str(root)} if root and "source_file" in schema.names else None)
+                  for df, path, schema, root in jobs]:
             f.result()
 
 
 def aggregate(deployment_dir: Path) -> None:
     """Rebuild the deployment-level tables as the concatenation of the mission partitions
     (surfacings ordered in time); make sure waypoints / settings tables exist."""
-    _aggregate(Path(deployment_dir), {})
+    _aggregate(DeploymentLayout(deployment_dir), {}, None)
 
 
-def _aggregate(deployment_dir: Path, fresh: dict[str, dict[str, pd.DataFrame]]) -> None:
-    """:func:`aggregate`, taking the partitions just written (``fresh[mission][table]``) from memory."""
-    parts_dir = deployment_dir / "missions"
-    missions = sorted({p.name for p in parts_dir.iterdir() if p.is_dir()} if parts_dir.is_dir() else set())
+def _aggregate(layout: DeploymentLayout, fresh: dict[str, dict[str, pd.DataFrame]], root: Path | None) -> None:
+    """:func:`aggregate`, taking the partitions just written (``fresh[mission][table]``, relative to
+    ``root``) from memory. Partitions recorded under another root (the archive moved) are made
+    relative to the one root of the deployment table."""
     jobs = []
     for table in _PARTS:
-        frames = [fresh[m][table.name] if m in fresh else read_table(parts_dir / m / table.path)
-                  for m in missions if m in fresh or (parts_dir / m / table.path).exists()]
-        frames = [f for f in frames if len(f)]
+        parts = {m: (fresh[m][table.name], root) if m in fresh else (read_table(p), recorded_root(p))
+                 for m, p in ((m, layout.part(table, m)) for m in sorted(set(layout.missions(table)) | set(fresh)))}
+        roots = [Path(r) for _df, r in parts.values() if r is not None]
+        common = Path(os.path.commonpath(roots)) if roots else root
+        frames = [df if r is None or Path(r) == common else
+                  df.assign(source_file=[relative_source(str(Path(r, s)), common) if s else s for s in df["source_file"]])
+                  for df, r in parts.values() if len(df)]
         df = pd.concat(frames, ignore_index=True) if frames else empty_frame(table)
         if table is SURFACINGS and len(df):
             df = df.sort_values(["time_utc", "mission"], kind="stable").reset_index(drop=True)
-        jobs.append((df, deployment_dir / table.path, table.schema))
-    jobs += [(empty_frame(t), deployment_dir / t.path, t.schema) for t in (WAYPOINTS, SETTINGS)
-             if not (deployment_dir / t.path).exists()]
+        jobs.append((df, layout.table(table), table.schema, common))
+    jobs += [(empty_frame(t), layout.table(t), t.schema, root) for t in (WAYPOINTS, SETTINGS) if not layout.table(t).exists()]
     _write_all(jobs)
 
 

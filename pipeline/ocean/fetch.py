@@ -31,6 +31,7 @@ import xarray as xr
 from pipeline import geo, io
 from pipeline.config import MAX_WAYPOINT_RANGE_M, OceanSourceSpec
 from pipeline.errors import ConfigError, NotCoveredError, OutsideSpatialCoverageError, OutsideTemporalCoverageError
+from pipeline.layout import DeploymentLayout
 from pipeline.log import get_logger
 from pipeline.ocean import zoo
 from pipeline.ocean.base import LEVELS_CUT_ATTR
@@ -39,7 +40,7 @@ from pipeline.ocean.gridded import GriddedReader, Sigma
 from pipeline.ocean.source import (files_for_times, is_remote, open_dataset, open_reader, reader_from_dataset,
                                    source_paths, with_retries)
 from pipeline.ocean.vertical import z_levels
-from pipeline.schema import utc_ns
+from pipeline.schema import SEGMENTS, utc_ns
 
 log = get_logger(__name__)
 
@@ -67,12 +68,12 @@ class FetchResult:
 
 
 def mission_segments(deployment_dir: Path, missions: Collection[str] | None = None) -> dict[str, pd.DataFrame]:
-    """Segments per mission from ingest's partitions (``missions/<m>/segments.parquet``)."""
-    base = Path(deployment_dir) / "missions"
-    files = sorted(base.glob("*/segments.parquet"))
-    if not files:
-        raise ConfigError(f"{base}: no missions/*/segments.parquet; run `ingest` for this deployment first")
-    out = {f.parent.name: io.read_table(f) for f in files if f.parent.name != "_unassigned"}
+    """Segments per mission from ingest's partitions (``segments/<mission>.parquet``)."""
+    layout = DeploymentLayout(deployment_dir)
+    ids = layout.ingested_missions()
+    if not ids:
+        raise ConfigError(f"{layout.part_dir(SEGMENTS)}: no <mission>.parquet; run `ingest` for this deployment first")
+    out = {m: io.read_table(layout.part(SEGMENTS, m)) for m in ids}
     if missions is not None:
         unknown = sorted(set(missions) - set(out))
         if unknown:
@@ -298,7 +299,7 @@ def fetch(deployment_dir: Path, spec: OceanSourceSpec, cache_dir: Path,
     cache_dir.mkdir(parents=True, exist_ok=True)
     result = FetchResult()
     for mission, seg in mission_segments(deployment_dir, missions).items():
-        record_path = deployment_dir / "ocean" / f"{mission}.json"
+        record_path = DeploymentLayout(deployment_dir).ocean_record(mission)
         request = _key(spec.to_dict(), seg[["segment_id", "start_time_utc", "end_time_utc", "start_lat_deg",
                                              "start_lon_deg", "wpt_lat_deg", "wpt_lon_deg", "end_lat_deg",
                                              "end_lon_deg", "max_depth_m"]].to_json(date_format="iso"))
@@ -353,7 +354,7 @@ def fetch(deployment_dir: Path, spec: OceanSourceSpec, cache_dir: Path,
 
 def open_fetched(deployment_dir: Path, mission: str) -> GriddedReader:
     """A reader over the subset :func:`fetch` cached for ``mission``."""
-    record_path = Path(deployment_dir) / "ocean" / f"{mission}.json"
+    record_path = DeploymentLayout(deployment_dir).ocean_record(mission)
     if not record_path.exists():
         raise ConfigError(f"{record_path} not found: run `fetch` for this deployment first")
     rec = io.read_json(record_path)

@@ -1,9 +1,9 @@
 """The replay stage: both aiming algorithms on every segment of a mission.
 
-Reads ``DIR/<dep>/missions/<mission>/segments.parquet`` (ingest) and the mission's ocean source
+Reads ``DIR/<dep>/segments/<mission>.parquet`` (ingest) and the mission's ocean source
 (``pipeline.ocean.open_fetched``, or the reader passed in), writes
 ``DIR/<dep>/replay/<mission>.parquet`` (schema REPLAY, one row per segment, never dropped:
-problems are ``flags``) and ``DIR/<dep>/replay/<mission>.tracks.parquet`` (schema TRACKS, the
+problems are ``flags``) and ``DIR/<dep>/tracks/<mission>.parquet`` (schema TRACKS, the
 flight towards A_ocean every ``TRACK_EVERY_S`` seconds).
 """
 
@@ -19,6 +19,7 @@ from pipeline import geo
 from pipeline.config import ReplayParams
 from pipeline.errors import ReplayError
 from pipeline.io import read_table, write_table
+from pipeline.layout import DeploymentLayout
 from pipeline.log import get_logger
 from pipeline.ocean.base import OceanReader
 from pipeline.replay.aiming import aim_glider, aim_ocean, flight_time_s
@@ -37,12 +38,6 @@ MAX_FLIGHT_S = 86400.0
 #: flags a replay row may carry (docs/statistics.md explains them)
 FLAGS = ("not_a_dive", "no_waypoint", "no_start_fix", "no_end_fix", "wpt_out_of_reach", "no_current_estimate",
          "no_onboard_solution", "not_converged", "outside_ocean", "pred_glider_outside_ocean")
-
-
-def mission_ids(deployment_dir: Path) -> list[str]:
-    """Missions with a segments partition under ``deployment_dir/missions`` (sorted)."""
-    root = Path(deployment_dir) / "missions"
-    return sorted(p.parent.name for p in root.glob("*/segments.parquet") if p.parent.name != "_unassigned")
 
 
 def mission_file_correction(deployment_dir: Path) -> bool | None:
@@ -292,26 +287,26 @@ def replay(deployment_dir: Path, params: ReplayParams = ReplayParams(), missions
     Returns
     -------
     list of Path
-        The ``replay/<mission>.parquet`` and ``replay/<mission>.tracks.parquet`` files written.
+        The ``replay/<mission>.parquet`` and ``tracks/<mission>.parquet`` files written.
     """
     deployment_dir = Path(deployment_dir)
-    available = mission_ids(deployment_dir)
+    layout = DeploymentLayout(deployment_dir)
+    available = layout.ingested_missions()
     if not available:
-        raise ReplayError(f"{deployment_dir / 'missions'}: no <mission>/segments.parquet found; "
+        raise ReplayError(f"{layout.part_dir(SEGMENTS)}: no <mission>.parquet found; "
                           f"run the ingest stage first (python -m pipeline ingest ...)")
     wanted = available if missions is None else list(missions)
     unknown = sorted(set(wanted) - set(available))
     if unknown:
-        raise ReplayError(f"{deployment_dir / 'missions'}: no segments.parquet for mission(s) {', '.join(unknown)} "
+        raise ReplayError(f"{layout.part_dir(SEGMENTS)}: no partition for mission(s) {', '.join(unknown)} "
                           f"(available: {', '.join(available) or 'none'}); run the ingest stage first")
     mission_files = mission_file_correction(deployment_dir)
     written: list[Path] = []
     for mission in wanted:
-        seg = read_table(deployment_dir / "missions" / mission / SEGMENTS.path)
+        seg = read_table(layout.part(SEGMENTS, mission))
         missing = [c for c in SEGMENTS.names if c not in seg.columns]
         if missing:
-            raise ReplayError(f"{deployment_dir / 'missions' / mission / SEGMENTS.path}: missing columns {missing}; "
-                              "re-run the ingest stage")
+            raise ReplayError(f"{layout.part(SEGMENTS, mission)}: missing columns {missing}; re-run the ingest stage")
         seg = seg.sort_values("segment_id")
         have_l, have_w, reach = _aimable(seg, _flight_settings(seg, params)[0])
         if not (have_l & have_w & reach).any():  # nothing to aim at: rows (all flagged), no ocean needed
@@ -323,8 +318,7 @@ def replay(deployment_dir: Path, params: ReplayParams = ReplayParams(), missions
             finally:
                 if ocean is None and hasattr(reader, "close"):
                     reader.close()
-        out_dir = deployment_dir / "replay"
-        written.append(write_table(rows, out_dir / f"{mission}.parquet", REPLAY.schema))
-        written.append(write_table(tracks, out_dir / f"{mission}.tracks.parquet", TRACKS.schema))
+        written.append(write_table(rows, layout.replay(mission), REPLAY.schema))
+        written.append(write_table(tracks, layout.tracks(mission), TRACKS.schema))
         log.info("replay %s: %d segments, %d flagged", mission, len(rows), int((rows["flags"] != "").sum()))
     return written

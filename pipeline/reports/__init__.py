@@ -9,9 +9,10 @@ import pandas as pd
 from pipeline.config import UkfNoise
 from pipeline.errors import ReplayError
 from pipeline.io import read_table
+from pipeline.layout import DeploymentLayout
 from pipeline.log import get_logger
 from pipeline.reports.tables import tables, write_tables
-from pipeline.schema import REPLAY
+from pipeline.schema import REPLAY, TRACKS
 
 log = get_logger(__name__)
 
@@ -21,7 +22,7 @@ __all__ = ["report", "tables"]
 def report(deployment_dir: Path, noise: UkfNoise = UkfNoise()) -> list[Path]:
     """Tables and figures of every replayed mission of a deployment.
 
-    Reads ``DIR/<dep>/replay/<mission>.parquet`` (+ ``.tracks.parquet``), writes
+    Reads ``DIR/<dep>/replay/<mission>.parquet`` (+ ``tracks/<mission>.parquet``), writes
     ``DIR/<dep>/reports/tables.{csv,md,tex}`` and ``reports/figures/*.png`` (with the UKF
     figures of :mod:`pipeline.reports.ukf_figures` for the deployment's UKF ``noise``).
 
@@ -34,10 +35,10 @@ def report(deployment_dir: Path, noise: UkfNoise = UkfNoise()) -> list[Path]:
     from pipeline.reports.ukf_figures import ukf_figures
 
     deployment_dir = Path(deployment_dir)
-    replay_dir = deployment_dir / "replay"
-    files = sorted(p for p in replay_dir.glob("*.parquet") if not p.name.endswith(".tracks.parquet"))
+    layout = DeploymentLayout(deployment_dir)
+    files = layout.parts(REPLAY)
     if not files:
-        raise ReplayError(f"{replay_dir}: no replay/<mission>.parquet files; run the replay stage first "
+        raise ReplayError(f"{layout.part_dir(REPLAY)}: no replay/<mission>.parquet files; run the replay stage first "
                           f"(python -m pipeline replay {deployment_dir})")
     frames = [read_table(p) for p in files]
     for p, df in zip(files, frames):
@@ -46,11 +47,10 @@ def report(deployment_dir: Path, noise: UkfNoise = UkfNoise()) -> list[Path]:
             raise ReplayError(f"{p}: columns {missing} missing (written by an older version?); re-run "
                               f"the replay stage (python -m pipeline replay {deployment_dir})")
     replay_df = pd.concat(frames, ignore_index=True)
-    tracks = {p.name[: -len(".tracks.parquet")]: read_table(p) for p in replay_dir.glob("*.tracks.parquet")}
+    tracks = {p.stem: read_table(p) for p in layout.parts(TRACKS)}
     sources = ", ".join(sorted({f"{s}{' (synthetic)' if syn else ''}" for s, syn in
                                 zip(replay_df["ocean_source"], replay_df["ocean_synthetic"]) if s})) or "none"
-    out_dir = deployment_dir / "reports"
-    paths = write_tables(tables(replay_df), out_dir, sources)
-    paths += figures(replay_df, tracks, out_dir / "figures")
-    paths += list(ukf_figures(out_dir / "figures", noise))
+    paths = write_tables(tables(replay_df), layout.reports_dir, sources)
+    paths += figures(replay_df, tracks, layout.figures_dir)
+    paths += list(ukf_figures(layout.figures_dir, noise))
     return paths

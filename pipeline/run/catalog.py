@@ -42,6 +42,7 @@ from typing import Any, get_args
 from pipeline import PROJECT_ROOT
 from pipeline.config import OceanSourceSpec, ReplayParams, UkfNoise
 from pipeline.errors import ConfigError
+from pipeline.layout import DeploymentLayout
 from pipeline.types import OceanKind, OceanLocation
 
 #: the project root (the folder holding ``pipeline/``)
@@ -85,6 +86,11 @@ class Deployment:
     def deployment_dir(self) -> Path:
         """``<output>/<name>``: every table, replay, report and the manifest of the deployment."""
         return self.output_dir / self.name
+
+    @property
+    def layout(self) -> DeploymentLayout:
+        """The paths of every output under :attr:`deployment_dir`."""
+        return DeploymentLayout(self.deployment_dir)
 
     @property
     def ocean_cache(self) -> Path:

@@ -22,7 +22,7 @@ from pipeline.run.catalog import Deployment, find_descriptors, load_descriptor
 from pipeline.run.executor import RECYCLE_DEPLOYMENT_RSS_BYTES, Executor
 from pipeline.run.lock import deployment_lock
 from pipeline.run.manifest import HashCache, Manifest, code_version
-from pipeline.schema import REJECTS, SEGMENTS
+from pipeline.schema import REJECTS, REPLAY, SEGMENTS
 
 log = get_logger(__name__)
 DEPLOYMENT = "(deployment)"
@@ -86,7 +86,7 @@ class _DeploymentRun:
                  strict: bool = True):
         self.dep, self.executor, self.only, self.summary, self.strict = dep, executor, only, summary, strict
         self.manifest = Manifest(dep.deployment_dir, dep.name)
-        self.hashes = HashCache(dep.deployment_dir / ".hashcache.json")
+        self.hashes = HashCache(dep.layout.hash_cache)
         self.sources: dict[str, tuple[Path, ...]] = {}
         self.shared: tuple[Path, ...] = ()
 
@@ -192,6 +192,7 @@ class _DeploymentRun:
         s = self.summary
         if self.dep.simulate is not None and not self.deployment_stage("simulate", check_content=False):
             return
+        self.dep.layout.remove_legacy()  # an older version's tree would mix schemas in replay/
         s.missions = self.missions()
         ingested = self.mission_stage("ingest", s.missions)
         self.deployment_stage("ingest", self.shared)  # a failure here is reported; the missions go on
@@ -201,15 +202,15 @@ class _DeploymentRun:
         for m in sorted(set(ingested) - set(ready)):
             log.warning("%s %s: no segments; fetch, replay and export skipped", self.dep.name, m)
         replayed = self.mission_stage("replay", self.mission_stage("fetch", ready))
-        if any((self.dep.deployment_dir / "replay").glob("*.parquet")):
+        if self.dep.layout.parts(REPLAY):
             self.deployment_stage("report")
         self.mission_stage("verify", self.mission_stage("export", replayed))
-        if any((self.dep.deployment_dir / "replay").glob("*.parquet")):
+        if self.dep.layout.parts(REPLAY):
             self.deployment_stage("og1")
         for m in s.missions_skipped():
             log.info("%s %s: nothing to do", self.dep.name, m)
-        d = self.dep.deployment_dir
-        s.segments, s.rejects = stages.num_rows(d / SEGMENTS.path), stages.num_rows(d / REJECTS.path)
+        lay = self.dep.layout
+        s.segments, s.rejects = stages.num_rows(lay.table(SEGMENTS)), stages.num_rows(lay.table(REJECTS))
 
 
 def run_one(dep: Deployment, executor: Executor, missions: Collection[str] | None = None,

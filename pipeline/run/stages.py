@@ -17,10 +17,11 @@ import dask
 import pyarrow.parquet as pq
 
 from pipeline.errors import PipelineError
-from pipeline.ingest.files import DEPLOYMENT_KEY, UNASSIGNED
+from pipeline.ingest.files import DEPLOYMENT_KEY, UNASSIGNED, archive_root
 from pipeline.io import read_json
+from pipeline.layout import INGEST_PARTS
 from pipeline.run.catalog import Deployment
-from pipeline.schema import NAVIGATION, REJECTS, SEGMENTS, SENSORS, SETTINGS, SURFACINGS, WAYPOINTS
+from pipeline.schema import NAVIGATION, REJECTS, REPLAY, SEGMENTS, SENSORS, SETTINGS, SURFACINGS, TRACKS, WAYPOINTS
 
 #: Stages per mission: ingest, fetch, replay, export, verify. Deployment-level stages run in the
 #: driver: ``simulate`` first, ``ingest`` of the mission files (.ma/.mi -> waypoints, settings)
@@ -54,7 +55,7 @@ def num_rows(path: Path) -> int:
 
 
 def has_segments(dep: Deployment, mission: str) -> bool:
-    return num_rows(dep.deployment_dir / "missions" / mission / SEGMENTS.path) > 0
+    return num_rows(dep.layout.part(SEGMENTS, mission)) > 0
 
 
 def _call(stage: str, dep: Deployment, mission: str, sources: tuple[Path, ...]) -> dict[str, Any]:
@@ -62,7 +63,8 @@ def _call(stage: str, dep: Deployment, mission: str, sources: tuple[Path, ...]) 
     if stage == "ingest":
         from pipeline.ingest import ingest
 
-        res = ingest(list(sources), dep.name, dep.output_dir, cache_dirs=list(dep.cache_dirs), missions=[mission])
+        res = ingest(list(sources), dep.name, dep.output_dir, cache_dirs=list(dep.cache_dirs), missions=[mission],
+                     root=archive_root(dep.archive))
         if res.missing_caches:  # its files were not decoded: the mission is not complete
             raise res.missing_cache_error()
         return {"surfacings": res.n_surfacings, "segments": res.n_segments, "rejects": res.n_rejects}
@@ -117,16 +119,15 @@ def run_task(stage: str, dep: Deployment, mission: str, sources: tuple[Path, ...
 
 def inputs(stage: str, dep: Deployment, mission: str | None, sources: tuple[Path, ...] = ()) -> list[Path]:
     """Files whose contents decide the stage's outputs."""
-    d = dep.deployment_dir
-    m = d / "missions" / (mission or "")
+    d, lay = dep.deployment_dir, dep.layout
     if stage == "simulate":
         return [dep.simulate.scenario_path]
     if stage == "ingest":
         return list(sources)
     if stage == "aggregate":
-        return _files(d / "missions", "*.parquet")
+        return [p for t in INGEST_PARTS if t is not NAVIGATION for p in lay.parts(t)]
     if stage == "fetch":
-        files = [m / SEGMENTS.path]
+        files = [lay.part(SEGMENTS, mission)]
         if dep.ocean.location == "file":
             files.append(Path(dep.ocean.path))
         elif dep.ocean.location == "directory":
@@ -135,13 +136,14 @@ def inputs(stage: str, dep: Deployment, mission: str | None, sources: tuple[Path
             files += sorted(Path(dep.ocean.path).parent.glob(Path(dep.ocean.path).name))
         return files
     if stage == "replay":
-        return [m / SEGMENTS.path, m / SURFACINGS.path, d / SETTINGS.path, d / "ocean" / f"{mission}.json"]
+        return [lay.part(SEGMENTS, mission), lay.part(SURFACINGS, mission), lay.table(SETTINGS),
+                lay.ocean_record(mission)]
     if stage == "report":
-        return _files(d / "replay", "*.parquet")
+        return lay.parts(REPLAY) + lay.parts(TRACKS)
     if stage == "og1":
-        return [d / SURFACINGS.path] + _files(d / "missions", NAVIGATION.path) + _files(d / "replay", "*.parquet")
+        return [lay.table(SURFACINGS)] + lay.parts(NAVIGATION) + lay.parts(REPLAY)
     if stage == "export":  # it also reads the mission's rows of the deployment's surfacings table
-        return outputs("replay", dep, mission) + [m / SURFACINGS.path]
+        return outputs("replay", dep, mission) + [lay.part(SURFACINGS, mission)]
     if stage == "verify":
         return outputs("export", dep, mission)
     raise ValueError(f"unknown stage {stage!r}")
@@ -164,30 +166,29 @@ def params(stage: str, dep: Deployment) -> dict[str, Any]:
 
 def outputs(stage: str, dep: Deployment, mission: str | None) -> list[Path]:
     """Files the stage wrote (found at their contract paths)."""
-    d = dep.deployment_dir
+    lay = dep.layout
     if stage == "simulate":
         return _files(dep.generated_dir / dep.simulate.scenario)
-    if stage == "ingest" and mission is None:
-        return [p for p in (d / WAYPOINTS.path, d / SETTINGS.path) if p.is_file()] + _files(d / "missions" / UNASSIGNED)
     if stage == "ingest":
-        return _files(d / "missions" / mission)
+        own = [lay.part(t, mission or UNASSIGNED) for t in INGEST_PARTS]
+        shared = [lay.table(WAYPOINTS), lay.table(SETTINGS)] if mission is None else []
+        return [p for p in shared + own if p.is_file()]
     if stage == "aggregate":
-        return [d / t.path for t in DEPLOYMENT_TABLES if (d / t.path).is_file()]
+        return [lay.table(t) for t in DEPLOYMENT_TABLES if lay.table(t).is_file()]
     if stage == "fetch":  # the record and the cached subset it points to
-        record = d / "ocean" / f"{mission}.json"
+        record = lay.ocean_record(mission)
         if not record.is_file():
             return []
         cached = read_json(record).get("cache_file")
         return [record] + ([Path(cached)] if cached and Path(cached).is_file() else [])
     if stage == "replay":
-        return [p for p in (d / "replay" / f"{mission}.parquet", d / "replay" / f"{mission}.tracks.parquet")
-                if p.is_file()]
+        return [p for p in (lay.replay(mission), lay.tracks(mission)) if p.is_file()]
     if stage == "report":
-        return _files(d / "reports")
+        return _files(lay.reports_dir)
     if stage == "og1":
-        return _files(d / "netcdf", "*.nc")
+        return _files(lay.netcdf_dir, "*.nc")
     if stage == "export":
-        return [p for p in (d / "replays" / f"{mission}.rrd", d / "replays" / f"{mission}.mcap") if p.is_file()]
+        return [p for p in (lay.rrd(mission), lay.mcap(mission)) if p.is_file()]
     if stage == "verify":
         return []
     raise ValueError(f"unknown stage {stage!r}")
@@ -196,12 +197,13 @@ def outputs(stage: str, dep: Deployment, mission: str | None) -> list[Path]:
 def run_deployment_stage(stage: str, dep: Deployment, sources: tuple[Path, ...] = ()) -> None:
     """Run a deployment-level stage in this process (raises on failure). ``ingest``: the mission
     files and the files of no mission (``sources``); it owns ``waypoints`` / ``settings`` and
-    ``missions/_unassigned/``."""
+    the ``UNASSIGNED`` partitions."""
     d = dep.deployment_dir
     if stage == "ingest":
         from pipeline.ingest import ingest
 
-        res = ingest(list(sources), dep.name, dep.output_dir, cache_dirs=list(dep.cache_dirs), missions=[UNASSIGNED])
+        res = ingest(list(sources), dep.name, dep.output_dir, cache_dirs=list(dep.cache_dirs), missions=[UNASSIGNED],
+                     root=archive_root(dep.archive))
         if res.missing_caches:
             raise res.missing_cache_error()
     elif stage == "simulate":

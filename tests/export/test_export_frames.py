@@ -75,9 +75,9 @@ def test_missing_columns_and_stray_tracks_are_errors(tmp_path):
     dep = tmp_path / "dep"
     mission = write_synthetic(dep, 3)
     rp = dep / "replay" / f"{mission}.parquet"
-    trk = read_table(dep / "replay" / f"{mission}.tracks.parquet")
+    trk = read_table(dep / "tracks" / f"{mission}.parquet")
     trk.loc[trk.index[-1], "segment_id"] = 99
-    write_table(trk, dep / "replay" / f"{mission}.tracks.parquet", TRACKS.schema)
+    write_table(trk, dep / "tracks" / f"{mission}.parquet", TRACKS.schema)
     with pytest.raises(ReplayError, match=r"samples of segments \[99\]"):
         load_mission(dep, mission)
     rep = read_table(rp).drop(columns=["aim_ocean_lat_deg"])

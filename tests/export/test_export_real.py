@@ -34,7 +34,7 @@ def test_real_replays_verify_and_match_the_rows(real):
     surf = read_table(dep / "surfacings.parquet")
     for mission in MISSIONS:
         rep = read_table(dep / "replay" / f"{mission}.parquet")
-        trk = read_table(dep / "replay" / f"{mission}.tracks.parquet")
+        trk = read_table(dep / "tracks" / f"{mission}.parquet")
         assert len(rep) > 0 and len(trk) > 0
         has_aim = np.isfinite(rep["aim_ocean_lat_deg"].to_numpy())
         entities = {c.entity_path: c for c in RrdReader(dep / "replays" / f"{mission}.rrd").stream()}

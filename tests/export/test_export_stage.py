@@ -139,8 +139,7 @@ def test_docs_layout_and_entities_match_the_code():
 def test_mission_without_segments_still_exports(tmp_path):
     dep = tmp_path / "dep"
     mission = write_synthetic(dep, 2)
-    for name, schema in ((f"{mission}.parquet", REPLAY), (f"{mission}.tracks.parquet", TRACKS)):
-        path = dep / "replay" / name
+    for path, schema in ((dep / "replay" / f"{mission}.parquet", REPLAY), (dep / "tracks" / f"{mission}.parquet", TRACKS)):
         write_table(read_table(path).iloc[:0], path, schema.schema)
     rrd, mcap = export(dep)
     assert verify([rrd, mcap]) == []

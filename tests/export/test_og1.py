@@ -50,8 +50,7 @@ def _assert_checker_passes(dep_dir: Path) -> list[Path]:
 def test_demo_og1_passes_the_checker_and_holds_every_segment(demo):
     files = _assert_checker_passes(demo)
     assert sorted(f.name.split("_")[0] for f in files) == ["heha", "rusalka"]  # one per glider
-    segments = sum(len(pd.read_parquet(p)) for p in (demo / "replay").glob("*.parquet")
-                   if not p.name.endswith(".tracks.parquet"))
+    segments = len(pd.read_parquet(demo / "replay"))
     n_seg = n_gps = 0
     surf = pd.read_parquet(demo / "surfacings.parquet")
     for f in files:

@@ -62,9 +62,9 @@ def test_classify_and_mission_names(tmp_path):
 def test_group_by_mission_uses_headers_for_83_names():
     osu = SLOCUM / "osu684_compressed" / "dbd_files"
     g = group_by_mission([osu, USC / "GOTO_L16.MA", SHARED_DATA / "dockserver"])
-    assert {"osu684-2025-034-0", "osu684-2025-038-0", "", "_unassigned", "rusalka-2012-200-1"} <= set(g)
+    assert {"osu684-2025-034-0", "osu684-2025-038-0", "", "unassigned", "rusalka-2012-200-1"} <= set(g)
     assert [p.name for p in g[""]] == ["GOTO_L16.MA"]
-    assert {p.name for p in g["_unassigned"]} == {"01330005.tcd", "01330007.tcd", "01330013.tcd", "01330016.tcd"}
+    assert {p.name for p in g["unassigned"]} == {"01330005.tcd", "01330007.tcd", "01330013.tcd", "01330016.tcd"}
     assert sum(len(v) for v in g.values()) == len(discover([osu, USC / "GOTO_L16.MA", SHARED_DATA / "dockserver"]))
 
 
@@ -95,17 +95,17 @@ def test_cli_help_and_empty_source(tmp_path, capsys):
 
 
 def test_aggregate_is_the_concatenation_of_partitions(tmp_path):
-    import shutil
 
     from pipeline.ingest import aggregate
 
     ramses = SLOCUM / "gutils_mod" / "real" / "binary" / "ramses-20170905T1728"
     ingest([ramses], "r", tmp_path)
     dep = tmp_path / "r"
-    shutil.rmtree(dep / "missions" / "ramses-2017-247-7")
+    for t in ("surfacings", "segments", "rejects", "sensors", "navigation"):
+        (dep / t / "ramses-2017-247-7.parquet").unlink()
     aggregate(dep)
     for table in ("surfacings", "segments", "sensors", "rejects"):
-        parts = [pd.read_parquet(p) for p in sorted((dep / "missions").glob(f"*/{table}.parquet"))]
+        parts = [pd.read_parquet(p) for p in sorted((dep / table).glob("*.parquet"))]
         assert len(pd.read_parquet(dep / f"{table}.parquet")) == sum(len(p) for p in parts)
     surf = pd.read_parquet(dep / "surfacings.parquet")
     assert "ramses-2017-247-7" not in set(surf["mission"]) and surf["time_utc"].is_monotonic_increasing

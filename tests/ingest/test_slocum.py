@@ -103,7 +103,7 @@ def test_modena_segments_follow_surfacings(modena):
     assert (seg["duration_s"] > 0).all()
     assert (seg["max_depth_m"].dropna() >= 3.0).all()
     # per-mission partitions concatenate to the deployment table
-    parts = pd.concat([pd.read_parquet(p) for p in sorted((dep / "missions").glob("*/segments.parquet"))])
+    parts = pd.concat([pd.read_parquet(p) for p in sorted((dep / "segments").glob("*.parquet"))])
     assert len(parts) == len(seg)
 
 
@@ -214,8 +214,8 @@ def test_stubs_and_garbage_are_file_rejects(tmp_path):
     assert len(files) == 6 and res.n_files == 6 and res.n_rejected_files == 6
     assert files["reason"].str.len().gt(10).all()
     assert set(files.loc[files["source_file"].str.contains("empty"), "mission"]) == {"empty-2020-001-0"}
-    assert set(files.loc[files["source_file"].str.endswith(".tcd"), "mission"]) == {"_unassigned"}
-    assert (tmp_path / "out" / "bad" / "missions" / "_unassigned" / "rejects.parquet").exists()
+    assert set(files.loc[files["source_file"].str.endswith(".tcd"), "mission"]) == {"unassigned"}
+    assert (tmp_path / "out" / "bad" / "rejects" / "unassigned.parquet").exists()
 
 
 def test_one_pass_read_equals_dbdreader_multidbd():

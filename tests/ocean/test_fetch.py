@@ -57,7 +57,7 @@ def deployment(tmp_path, water):
     rows = [(T0, 1.5, a, b), (T0 + pd.Timedelta(hours=1.5), 1.0, b, a),
             (T0 + pd.Timedelta(days=2), 1.0, a, b),            # after the file's last snapshot
             (T0, 1.0, (10.0, -60.0), (10.01, -60.0))]          # far outside the grid
-    io.write_table(_segments("g-2009-323-0-0", rows), dep / "missions" / "g-2009-323-0-0" / "segments.parquet",
+    io.write_table(_segments("g-2009-323-0-0", rows), dep / "segments" / "g-2009-323-0-0.parquet",
                    SEGMENTS.schema)
     return dep
 
@@ -137,7 +137,7 @@ def test_synthetic_source_generates_a_labelled_roms_file(deployment, tmp_path, w
     dep = tmp_path / "dep2"
     a, b = water
     io.write_table(_segments("m1", [(T0, 2.0, a, b), (T0 + pd.Timedelta(days=3), 3.0, b, a)]),
-                   dep / "missions" / "m1" / "segments.parquet", SEGMENTS.schema)
+                   dep / "segments" / "m1.parquet", SEGMENTS.schema)
     res = fetch(dep, spec, tmp_path / "cache")
     rec = io.read_json(res.records["m1"])
     assert rec["synthetic"] is True and not res.not_covered
@@ -156,7 +156,7 @@ def test_a_bogus_far_waypoint_stays_out_of_the_synthetic_box(tmp_path, water):
     a, b = water
     seg = _segments("m4", [(T0, 2.0, a, b), (T0 + pd.Timedelta(hours=2), 2.0, b, a)])
     seg.loc[1, ["wpt_lat_deg", "wpt_lon_deg"]] = 0.0
-    io.write_table(seg, dep / "missions" / "m4" / "segments.parquet", SEGMENTS.schema)
+    io.write_table(seg, dep / "segments" / "m4.parquet", SEGMENTS.schema)
     res = fetch(dep, spec, tmp_path / "cache")
     assert not res.not_covered
     cov = open_fetched(dep, "m4").coverage()
@@ -166,8 +166,8 @@ def test_a_bogus_far_waypoint_stays_out_of_the_synthetic_box(tmp_path, water):
 def test_mission_without_any_covered_segment(tmp_path):
     dep = tmp_path / "dep3"
     io.write_table(_segments("m2", [(pd.Timestamp("2020-01-01", tz="UTC"), 1.0, (28.9, -89.2), (28.91, -89.2))]),
-                   dep / "missions" / "m2" / "segments.parquet", SEGMENTS.schema)
-    io.write_table(_segments("m3", []), dep / "missions" / "m3" / "segments.parquet", SEGMENTS.schema)  # no dives
+                   dep / "segments" / "m2.parquet", SEGMENTS.schema)
+    io.write_table(_segments("m3", []), dep / "segments" / "m3.parquet", SEGMENTS.schema)  # no dives
     res = fetch(dep, OceanSourceSpec(name="txla", location="file", path=str(TXLA)), tmp_path / "cache")
     assert res.not_covered["m2"][0]["error"] == "OutsideTemporalCoverageError"
     assert not res.fetched and set(res.records) == {"m2", "m3"}
@@ -190,7 +190,7 @@ def test_template_and_glob_sources_of_hourly_files(tmp_path):
                    times=[t, t + np.timedelta64(1, "h")], n_levels=4, resolution_m=2000, bathymetry=100.0)
         # each file repeats the next file's first snapshot (files join without a gap)
     dep = tmp_path / "dep"
-    io.write_table(_segments("m", [(T0, 1.0, (28.9, -89.2), (28.92, -89.18))]), dep / "missions" / "m" / "segments.parquet",
+    io.write_table(_segments("m", [(T0, 1.0, (28.9, -89.2), (28.92, -89.18))]), dep / "segments" / "m.parquet",
                    SEGMENTS.schema)
     tmpl = OceanSourceSpec(name="tmpl", location="template", path=str(files / "scb_fcst_{time:%Y%m%d%H}.nc"))
     res = fetch(dep, tmpl, tmp_path / "cache")
@@ -239,7 +239,7 @@ def test_depth_level_product_subset_box_and_depths(tmp_path):
     dep = tmp_path / "dep"
     seg = _segments("m", [(T0, 2.0, (33.5, -119.0), (33.52, -118.98))])
     seg["max_depth_m"] = 30.0
-    io.write_table(seg, dep / "missions" / "m" / "segments.parquet", SEGMENTS.schema)
+    io.write_table(seg, dep / "segments" / "m.parquet", SEGMENTS.schema)
     res = fetch(dep, OceanSourceSpec(name="dl", location="file", path=str(path), kind="depth_level",
                                      margin_deg=0.05), tmp_path / "cache")
     with xr.open_dataset(res.fetched[0]) as sub:
@@ -277,7 +277,7 @@ def test_roms_subset_keeps_levels_to_below_the_deepest_dive(tmp_path, vtransform
     dep = tmp_path / "dep"
     seg = _segments("m", [(T0, 1.0, (28.9, -89.2), (28.92, -89.18))])
     seg["max_depth_m"] = 100.0
-    io.write_table(seg, dep / "missions" / "m" / "segments.parquet", SEGMENTS.schema)
+    io.write_table(seg, dep / "segments" / "m.parquet", SEGMENTS.schema)
     res = fetch(dep, OceanSourceSpec(name="deep", location="file", path=str(path)), tmp_path / "cache")
     rec = io.read_json(res.records["m"])
     with xr.open_dataset(res.fetched[0]) as sub, xr.open_dataset(path) as full:
@@ -312,13 +312,13 @@ def test_roms_subset_keeps_every_level_where_needed(tmp_path):
     dep = tmp_path / "dep"
     seg = _segments("m", [(T0, 1.0, (28.9, -89.2), (28.92, -89.18))])
     seg["max_depth_m"] = 100.0
-    io.write_table(seg, dep / "missions" / "m" / "segments.parquet", SEGMENTS.schema)
+    io.write_table(seg, dep / "segments" / "m.parquet", SEGMENTS.schema)
     res = fetch(dep, OceanSourceSpec(name="shallow", location="file", path=str(shallow)), tmp_path / "cache")
     with xr.open_dataset(res.fetched[0]) as sub:
         assert sub.sizes["s_rho"] == 20 and "glider_replay_levels_cut" not in sub.attrs
     seg = _segments("m", [(T0, 1.0, (28.9, -89.2), (28.92, -89.18)), (T0, 1.0, (28.9, -89.2), (28.91, -89.19))])
     seg["max_depth_m"] = [100.0, np.nan]
-    io.write_table(seg, dep / "missions" / "m" / "segments.parquet", SEGMENTS.schema)
+    io.write_table(seg, dep / "segments" / "m.parquet", SEGMENTS.schema)
     res = fetch(dep, OceanSourceSpec(name="deep", location="file", path=str(_deep_roms(tmp_path, 1000.0, 1))),
                 tmp_path / "cache")
     with xr.open_dataset(res.fetched[0]) as sub:
@@ -338,7 +338,7 @@ def test_txla_subset_over_the_slope_samples_as_the_source(tmp_path):
     dep = tmp_path / "dep"
     seg = _segments("m", [(t, 2.0, (lat, lon), (lat + 0.01, lon + 0.01))])
     seg["max_depth_m"] = 100.0
-    io.write_table(seg, dep / "missions" / "m" / "segments.parquet", SEGMENTS.schema)
+    io.write_table(seg, dep / "segments" / "m.parquet", SEGMENTS.schema)
     res = fetch(dep, OceanSourceSpec(name="txla", location="file", path=str(full), margin_deg=0.02), tmp_path / "cache")
     rec = io.read_json(res.records["m"])
     assert 10 <= rec["levels_cut"] <= 25

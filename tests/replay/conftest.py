@@ -39,7 +39,7 @@ def make_segments(n: int = 6, lat: float = 34.0, lon: float = -120.0, seed: int 
 def write_deployment(root: Path, segments: dict[str, pd.DataFrame]) -> Path:
     """An ingested deployment folder holding the given per-mission segments."""
     for mission, seg in segments.items():
-        write_table(seg, root / "missions" / mission / SEGMENTS.path, SEGMENTS.schema)
+        write_table(seg, root / "segments" / f"{mission}.parquet", SEGMENTS.schema)
     return root
 
 

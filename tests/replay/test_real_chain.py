@@ -35,8 +35,7 @@ def _chain(shared_data: Path, name: str, out: Path, params: ReplayParams) -> tup
     fetch(dep, SPEC, out / "_cache", missions=sorted(seg.loc[aimable, "mission"].unique()))
     replay(dep, params)
     report(dep)
-    rows = pd.concat([read_table(p) for p in sorted((dep / "replay").glob("*.parquet"))
-                      if not p.name.endswith(".tracks.parquet")], ignore_index=True)
+    rows = pd.concat([read_table(p) for p in sorted((dep / "replay").glob("*.parquet"))], ignore_index=True)
     return dep, seg, rows
 
 

@@ -20,9 +20,10 @@ OCEAN = UniformCurrent(name="uniform-test", u_east_mps=0.05, v_north_mps=-0.03)
 
 def test_replay_writes_every_segment(deployment):
     paths = replay(deployment, ocean=OCEAN)
-    assert sorted(p.name for p in paths) == sorted(
-        ["g-2016-253-0.parquet", "g-2016-253-0.tracks.parquet", "g-2016-260-1.parquet", "g-2016-260-1.tracks.parquet"])
-    seg = read_table(deployment / "missions" / "g-2016-253-0" / "segments.parquet")
+    assert sorted(f"{p.parent.name}/{p.name}" for p in paths) == sorted(
+        ["replay/g-2016-253-0.parquet", "tracks/g-2016-253-0.parquet", "replay/g-2016-260-1.parquet",
+         "tracks/g-2016-260-1.parquet"])
+    seg = read_table(deployment / "segments" / "g-2016-253-0.parquet")
     rows = read_table(deployment / "replay" / "g-2016-253-0.parquet")
     assert list(rows.columns) == REPLAY.names and len(rows) == len(seg)
     assert rows["flags"].tolist()[:3] == ["no_current_estimate", "", "no_waypoint"]
@@ -51,7 +52,7 @@ def test_replay_writes_every_segment(deployment):
 
 def test_tracks_are_decimated_to_a_minute(deployment):
     replay(deployment, ocean=OCEAN, missions=["g-2016-260-1"])
-    tracks = read_table(deployment / "replay" / "g-2016-260-1.tracks.parquet")
+    tracks = read_table(deployment / "tracks" / "g-2016-260-1.parquet")
     rows = read_table(deployment / "replay" / "g-2016-260-1.parquet")
     assert list(tracks.columns) == TRACKS.names
     assert set(tracks["segment_id"]) == set(rows["segment_id"])
@@ -105,7 +106,7 @@ def test_cli_replay_and_report(deployment, tmp_path, capsys):
     from pipeline.cli import main
     from pipeline.ocean.generator import write_roms
 
-    seg = read_table(deployment / "missions" / "g-2016-260-1" / "segments.parquet")
+    seg = read_table(deployment / "segments" / "g-2016-260-1.parquet")
     path = write_roms(tmp_path / "u.nc", UniformCurrent(u_east_mps=0.05, v_north_mps=-0.03),
                       lat_range=(33.9, 34.1), lon_range=(-120.1, -119.9),
                       times=np.array(["2016-09-09T12", "2016-09-11T12"], dtype="datetime64[ns]"),

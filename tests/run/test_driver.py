@@ -149,7 +149,7 @@ def clean(base) -> Path:
 
 def mission_files(root: Path) -> dict[str, list[Path]]:
     groups = group_by_mission([root / "out" / "_generated" / "tiny" / "archive"])
-    return {m: fs for m, fs in groups.items() if m not in ("", "_unassigned")}
+    return {m: fs for m, fs in groups.items() if m not in ("", "unassigned")}
 
 
 def test_first_run_did_every_stage(base):
@@ -161,7 +161,7 @@ def test_first_run_did_every_stage(base):
         assert all(e["status"] == "ok" for e in man["missions"][m].values())
         rep = man["missions"][m]["replay"]
         assert rep["params"]["replay"]["pitch_deg"] == 26.0 and len(rep["code"]) == 64
-        assert set(rep["outputs"]) == {f"replay/{m}.parquet", f"replay/{m}.tracks.parquet"}
+        assert set(rep["outputs"]) == {f"replay/{m}.parquet", f"tracks/{m}.parquet"}
         assert man["missions"][m]["export"]["tools"]["rerun-sdk"] == "0.41.0"
     assert {"simulate", "ingest", "aggregate", "report"} <= set(man["deployment_stages"])
     assert pq.read_metadata(clean(base) / "segments.parquet").num_rows == 12
@@ -339,6 +339,6 @@ def test_mission_removed_from_the_archive_is_pruned(root):
     dep = root / "out" / "tiny"
     assert target not in read_json(dep / "manifest.json")["missions"]
     assert not (dep / "replay" / f"{target}.parquet").exists() and not (dep / "replays" / f"{target}.rrd").exists()
-    assert not (dep / "missions" / target / "segments.parquet").exists()
+    assert not (dep / "segments" / f"{target}.parquet").exists()
     assert target not in set(pq.read_table(dep / "segments.parquet").column("mission").to_pylist())
     assert ran(s)["aggregate"] == [DEPLOYMENT] and "replay" not in ran(s)

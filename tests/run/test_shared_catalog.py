@@ -24,8 +24,7 @@ def test_every_shared_deployment_runs_end_to_end(shared_data, tmp_path):
         if dep.segments:
             tables = pd.read_csv(d / "reports" / "tables.csv")
             assert {"table1", "table2", "table3"} <= set(tables["table"]), dep.name
-            rows = pd.concat([pd.read_parquet(p) for p in (d / "replay").glob("*.parquet")
-                              if not p.name.endswith(".tracks.parquet")])
+            rows = pd.read_parquet(d / "replay")
             assert len(rows) == dep.segments, dep.name
             used = rows["ocean_source"] != ""
             assert rows.loc[used, "ocean_synthetic"].all(), dep.name  # the outputs say synthetic

@@ -68,7 +68,7 @@ def test_demo_ingests_with_zero_rejects_and_replay_reproduces_the_onboard_aim(de
     assert len(read_table(tmp_path / "demo" / "rejects.parquet")) == 0
     # A_glider does not depend on the ocean: replay with a still one (fast ocean aiming)
     paths = replay(tmp_path / "demo", ReplayParams(), ocean=UniformCurrent(name="still"))
-    rep = [read_table(p) for p in paths if not p.name.endswith(".tracks.parquet")]
+    rep = [read_table(p) for p in paths if p.parent.name == "replay"]
     truth = read_table(res.truth_path).set_index(["mission", "surfacing_id"])
     n, n_aims = 0, 0
     for r in rep:
