@@ -8,5 +8,6 @@ from pathlib import Path
 
 __version__ = "0.1.0"
 
-#: the project checkout (catalog/, out/ and ../shared are found from here)
+#: the folder holding the package: the project checkout when run from one (tests, ../shared). The
+#: defaults a user meets (catalog/deployments, out/) come from the working directory instead.
 PROJECT_ROOT = Path(__file__).resolve().parents[1]

@@ -13,7 +13,7 @@ AimMethod = Literal["glider", "ocean"]
 OceanKind = Literal["roms", "depth_level", "cf"]
 
 #: Where an ocean source's data lives.
-OceanLocation = Literal["file", "glob", "directory", "opendap", "template", "synthetic"]
+OceanLocation = Literal["file", "glob", "directory", "opendap", "template", "copernicusmarine", "synthetic"]
 
 #: ROMS vertical transform and stretching functions supported.
 Vtransform = Literal[1, 2]

@@ -6,9 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from pipeline import PROJECT_ROOT
-
-DEFAULT_CATALOG = PROJECT_ROOT / "catalog" / "deployments"
+#: the default descriptors: ``catalog/deployments`` of the working directory
+DEFAULT_CATALOG = Path("catalog") / "deployments"
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -19,8 +18,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "the manifest says is stale; writes OUT/<deployment>/ (tables, replay/, reports/, replays/, "
                     "manifest.json) and prints a summary. Exit status 1 when a mission or deployment failed.")
     p.add_argument("descriptors", nargs="*", type=Path, default=[DEFAULT_CATALOG],
-                   help="descriptor .toml files or folders of them (default: catalog/deployments)")
-    p.add_argument("--out", type=Path, default=None, help="output folder (default: each descriptor's 'output')")
+                   help="descriptor .toml files or folders of them (default: ./catalog/deployments)")
+    p.add_argument("--out", type=Path, default=None,
+                   help="output folder (default: each descriptor's 'output', else ./out)")
     p.add_argument("--scheduler", default=None,
                    help="sync | threads | local | tcp://HOST:PORT (default $DASK_SCHEDULER_ADDRESS, else local)")
     p.add_argument("--missions", default=None, help="comma-separated mission ids to run (default: all)")
@@ -33,6 +33,11 @@ def register(sub: argparse._SubParsersAction) -> None:
 def _run(args: argparse.Namespace) -> int:
     from pipeline.run import run  # deferred: --help and other verbs start fast
 
+    from pipeline.errors import ConfigError
+
+    if args.descriptors == [DEFAULT_CATALOG] and not DEFAULT_CATALOG.is_dir():
+        raise ConfigError(f"no {DEFAULT_CATALOG}/ in {Path.cwd()}: name a descriptor (glider-replay run my.toml) "
+                          "or run from a folder holding catalog/deployments/")
     missions = [m for m in args.missions.split(",") if m] if args.missions else None
     summary = run(args.descriptors, out=args.out, scheduler=args.scheduler, missions=missions,
                   lock_wait_s=args.wait, n_workers=args.workers)

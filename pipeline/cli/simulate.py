@@ -9,7 +9,7 @@ from pathlib import Path
 def register(sub) -> None:
     p = sub.add_parser(
         "simulate", help="fly a scenario's virtual gliders and write a synthetic deployment archive",
-        description="Reads catalog/scenarios/NAME.toml (or a TOML path); writes DIR/NAME/archive/<glider>/*.log "
+        description="Reads pipeline/sim/scenarios/NAME.toml (or a TOML path); writes DIR/NAME/archive/<glider>/*.log "
                     "(Dockserver surface dialogs), DIR/NAME/archive/missions/*.ma, *.mi, DIR/NAME/ocean/*.nc "
                     "(model hindcast, native ROMS) and DIR/NAME/truth.parquet. Every file is marked synthetic.")
     p.add_argument("--scenario", required=True, metavar="NAME", help="scenario name or TOML file")

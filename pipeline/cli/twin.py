@@ -12,7 +12,7 @@ from pipeline.errors import ConfigError
 def register(sub) -> None:
     p = sub.add_parser(
         "twin", help="fly each mission twice (on-board vs ocean-model aiming) for each model-error level",
-        description="Reads catalog/scenarios/NAME.toml (or a TOML path); writes DIR/NAME/twin/summary.csv, "
+        description="Reads pipeline/sim/scenarios/NAME.toml (or a TOML path); writes DIR/NAME/twin/summary.csv, "
                     "summary.md (median, mean, p90 surfacing error in m and per km, per level and aiming), "
                     "surfacings.parquet (every twin surfacing) and twin.png (error against model error).")
     p.add_argument("--scenario", required=True, metavar="NAME", help="scenario name or TOML file")

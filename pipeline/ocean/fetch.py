@@ -37,8 +37,8 @@ from pipeline.ocean import zoo
 from pipeline.ocean.base import LEVELS_CUT_ATTR
 from pipeline.ocean.generator import write_roms
 from pipeline.ocean.gridded import GriddedReader, Sigma
-from pipeline.ocean.source import (files_for_times, is_remote, open_dataset, open_reader, reader_from_dataset,
-                                   source_paths, with_retries)
+from pipeline.ocean.source import (files_for_times, is_remote, open_copernicus, open_dataset, open_reader,
+                                   reader_from_dataset, source_paths, with_retries)
 from pipeline.ocean.vertical import z_levels
 from pipeline.schema import SEGMENTS, utc_ns
 
@@ -208,10 +208,15 @@ def _check_remote_read(sub: xr.Dataset, paths: list[str], what: str) -> None:
         netCDF4.Dataset(p).close()
 
 
+#: the encoding a subset keeps of its source: packed products (HYCOM's shorts with scale_factor)
+#: stay packed with the same bits; without scale_factor the dtype would truncate the values
+_KEPT_ENCODING = ("_FillValue", "missing_value", "dtype", "scale_factor", "add_offset")
+
+
 def _write_subset(sub: xr.Dataset, path: Path) -> None:
     for name in sub.variables:
         enc = sub[name].encoding
-        sub[name].encoding = {k: enc[k] for k in ("_FillValue", "dtype") if k in enc}
+        sub[name].encoding = {k: enc[k] for k in _KEPT_ENCODING if k in enc}
         if sub[name].ndim > 1:
             sub[name].encoding.update(zlib=True, complevel=1)
     with io.atomic_path(path) as tmp:
@@ -253,10 +258,13 @@ def _fetch_real(spec: OceanSourceSpec, seg: pd.DataFrame, cache_dir: Path, missi
         paths = [p for p in dict.fromkeys(paths) if is_remote(p) or Path(p).is_file()]
         if not paths:
             raise ConfigError(f"ocean source {spec.name!r}: no files of template {spec.path!r} for {t0}..{t1}")
-    else:
+    elif spec.location != "copernicusmarine":
         paths = files_for_times(source_paths(spec), t0, t1)
     what = f"fetch {spec.name} for mission {mission}"
-    ds = open_dataset(paths, what, retry=False)
+    if spec.location == "copernicusmarine":
+        ds, paths = open_copernicus(spec.path), [f"copernicusmarine:{spec.path}"]
+    else:
+        ds = open_dataset(paths, what, retry=False)
     reader = reader_from_dataset(ds, spec.name, spec.kind)
     status = _coverage_status(reader, seg)
     covered = seg[[s["error"] == "" for s in status]]
@@ -323,7 +331,7 @@ def fetch(deployment_dir: Path, spec: OceanSourceSpec, cache_dir: Path,
             path, fresh = _synthetic(spec, seg, cache_dir, mission)
             status = [{"segment_id": int(s), "error": "", "message": ""} for s in seg["segment_id"]]
             paths = ["synthetic"]
-        elif spec.location in ("opendap", "template") and is_remote(spec.path):
+        elif spec.location == "copernicusmarine" or (spec.location in ("opendap", "template") and is_remote(spec.path)):
             # a whole try reopens the source: a connection that broke mid-read stays broken
             path, fresh, status, paths = with_retries(lambda: _fetch_real(spec, seg, cache_dir, mission),
                                                       f"fetch {spec.name} for mission {mission}")

@@ -5,6 +5,7 @@ read by byte ranges, ``url#mode=bytes``), or an opened ``xarray.Dataset``, as an
 from __future__ import annotations
 
 import glob as globlib
+import os
 import re
 import tomllib
 import time
@@ -75,6 +76,26 @@ def source_paths(spec: OceanSourceSpec) -> list[str]:
     if not paths:
         raise ConfigError(f"ocean source {spec.name!r}: no files match {spec.path!r}")
     return paths
+
+
+#: the Copernicus Marine toolbox reads these (or the file of ``copernicusmarine login``)
+COPERNICUS_ENV = ("COPERNICUSMARINE_SERVICE_USERNAME", "COPERNICUSMARINE_SERVICE_PASSWORD")
+
+
+def open_copernicus(dataset_id: str) -> xr.Dataset:
+    """A Copernicus Marine dataset (``uo``/``vo``) opened lazily through the ``copernicusmarine``
+    toolbox (optional dependency: ``pip install 'glider-replay[copernicus]'``), with the
+    credentials of the user's environment (``COPERNICUS_ENV``) or of ``copernicusmarine login``.
+    Its times come decoded (datetime64), which the readers take as they are."""
+    try:
+        import copernicusmarine
+    except ImportError:
+        raise ConfigError(f"Copernicus Marine dataset {dataset_id!r}: the copernicusmarine toolbox is not "
+                          "installed; pip install 'glider-replay[copernicus]' (or download a subset with "
+                          "`copernicusmarine subset` and use location = 'file')") from None
+    user, password = (os.environ.get(k) for k in COPERNICUS_ENV)
+    return copernicusmarine.open_dataset(dataset_id=dataset_id, variables=["uo", "vo"], username=user,
+                                         password=password)
 
 
 def _time_name(variables, path: str) -> str:

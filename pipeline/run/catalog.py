@@ -11,10 +11,10 @@ Keys (relative paths resolve against the descriptor's directory)::
     gliders = ["he-ha", "rusalka"]     # optional: only missions of these gliders are run
     archive = ["path", ...]            # files or folders (required unless [simulate])
     cache_dirs = ["path", ...]         # Slocum sensor-list caches (.cac / .ccc)
-    output = "../../out"               # default <project>/out; --out overrides it
+    output = "../../out"               # default ./out (the working directory's); --out overrides it
     ocean_cache_dir = "path"           # fetched ocean subsets; default <output>/_cache/ocean
     [simulate]                         # archive + model hindcast generated on first use
-    scenario = "demo"                  # catalog/scenarios/<name>.toml, or a path to a .toml
+    scenario = "demo"                  # a built-in scenario (pipeline/sim/scenarios/<name>.toml), or a .toml path
     seed = 20090420
     [ocean]                            # pipeline.config.OceanSourceSpec fields (may be omitted
     location = "glob"                  #   with [simulate]: the generated hindcast)
@@ -23,9 +23,9 @@ Keys (relative paths resolve against the descriptor's directory)::
     [ukf]                              # pipeline.config.UkfNoise fields
 
 Allowed roots: paths that are read (archive, cache_dirs, ocean files, scenario) must lie under
-the descriptor's directory, the project root or ``<project>/../shared`` (the read-only data);
-paths that are written (output, ocean_cache_dir) under the descriptor's directory or the project
-root. Symbolic links are resolved before the check. ``--out`` on the command line is the user's
+the descriptor's directory, the working directory, the project checkout (when the package runs
+from one) or ``<project>/../shared`` (the read-only data); paths that are written (output,
+ocean_cache_dir) under the descriptor's directory, the working directory or the checkout. Symbolic links are resolved before the check. ``--out`` on the command line is the user's
 explicit choice and is not restricted.
 """
 
@@ -45,13 +45,18 @@ from pipeline.errors import ConfigError
 from pipeline.layout import DeploymentLayout
 from pipeline.types import OceanKind, OceanLocation
 
-#: the project root (the folder holding ``pipeline/``)
+#: the folder holding ``pipeline/``: the project checkout when the package runs from one
 ROOT = PROJECT_ROOT
 SHARED = (ROOT.parent / "shared").resolve()
-SCENARIOS = ROOT / "catalog" / "scenarios"
 TOP_KEYS = ("name", "description", "gliders", "archive", "cache_dirs", "output", "ocean_cache_dir",
             "simulate", "ocean", "replay", "ukf")
 _NAME = re.compile(r"^[A-Za-z0-9_.-]+$")
+
+
+def default_output() -> Path:
+    """Where a descriptor without ``output`` writes: ``out/`` of the working directory (so an
+    installed package writes beside the user's files, never into site-packages)."""
+    return Path.cwd().resolve() / "out"
 
 
 @dataclass(frozen=True)
@@ -77,7 +82,7 @@ class Deployment:
     replay: ReplayParams = field(default_factory=ReplayParams)
     gliders: tuple[str, ...] = ()
     cache_dirs: tuple[Path, ...] = ()
-    output_dir: Path = ROOT / "out"
+    output_dir: Path = field(default_factory=lambda: default_output())
     ocean_cache_dir: Path | None = None
     simulate: SimulateSpec | None = None
     description: str = ""
@@ -129,7 +134,7 @@ class _Ctx:
             raise self.fail(key, f"expected a {kind} (a non-empty string), got {value!r}")
         p = Path(value).expanduser()
         p = (p if p.is_absolute() else self.base / p).resolve()
-        roots = [self.base.resolve(), ROOT] + ([] if write else [SHARED])
+        roots = list(dict.fromkeys([self.base.resolve(), ROOT, Path.cwd().resolve()])) + ([] if write else [SHARED])
         if not any(p.is_relative_to(r) for r in roots):
             raise self.fail(key, f"{p} lies outside the allowed roots {', '.join(map(str, roots))}; "
                                  "move the data under one of them (or link it there)")
@@ -197,10 +202,12 @@ def _simulate(ctx: _Ctx, table: Any) -> SimulateSpec:
     if scenario.endswith(".toml"):
         path = ctx.path_of("simulate.scenario", scenario)
     else:
-        path = SCENARIOS / f"{scenario}.toml"
+        from pipeline.sim.scenario import SCENARIOS_DIR  # the built-in scenarios
+
+        path = SCENARIOS_DIR / f"{scenario}.toml"
         if not path.is_file():
             raise ctx.fail("simulate.scenario", f"no scenario {path}; available: "
-                           f"{', '.join(sorted(p.stem for p in SCENARIOS.glob('*.toml'))) or 'none'}")
+                           f"{', '.join(sorted(p.stem for p in SCENARIOS_DIR.glob('*.toml'))) or 'none'}")
     return SimulateSpec(scenario=path.stem, scenario_path=path, seed=seed)
 
 
@@ -240,9 +247,9 @@ def _ocean(ctx: _Ctx, table: Any, name: str, generated: Path | None) -> OceanSou
                 raise ctx.fail("ocean.path", f"no file matches {path}")
         else:
             path = str(ctx.path_of("ocean.path", path, must_exist=generated is None))
-    elif loc in ("opendap", "template"):
+    elif loc in ("opendap", "template", "copernicusmarine"):
         if not isinstance(path, str) or not path:
-            raise ctx.fail("ocean.path", f"expected a URL or template for location '{loc}', got {path!r}")
+            raise ctx.fail("ocean.path", f"expected a URL, template or dataset id for location '{loc}', got {path!r}")
         if loc == "template" and "://" not in path:  # local files: the fixed folder part obeys the roots
             head = Path(path.split("{", 1)[0])
             folder = head if path.split("{", 1)[0].endswith("/") else head.parent
@@ -290,7 +297,7 @@ def load_descriptor(path: Path) -> Deployment:
     description = doc.get("description", "")
     if not isinstance(description, str):
         raise ctx.fail("description", f"expected a string, got {description!r}")
-    output = ctx.path_of("output", doc["output"], write=True, must_exist=False) if "output" in doc else ROOT / "out"
+    output = ctx.path_of("output", doc["output"], write=True, must_exist=False) if "output" in doc else default_output()
     simulate = _simulate(ctx, doc["simulate"]) if "simulate" in doc else None
     generated = output / "_generated" / simulate.scenario if simulate else None
     if "archive" in doc:

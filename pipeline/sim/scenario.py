@@ -1,4 +1,5 @@
-"""Simulator scenarios: data files ``catalog/scenarios/<name>.toml``, loaded and validated.
+"""Simulator scenarios: data files ``pipeline/sim/scenarios/<name>.toml`` (built in, shipped with
+the package) or any TOML path, loaded and validated.
 
 A scenario says where and when virtual gliders fly (region, missions with start, waypoint list
 and number of segments), how they fly (speed, pitch, yo depth, aiming), how noisy their fixes and
@@ -21,8 +22,8 @@ import numpy as np
 from pipeline.errors import ConfigError
 from pipeline.types import AimMethod, OnboardForm
 
-#: where scenario names resolve to files
-CATALOG_DIR = Path(__file__).resolve().parents[2] / "catalog" / "scenarios"
+#: the built-in scenarios (package data, so an installed wheel has the demo): a bare name resolves here
+SCENARIOS_DIR = Path(__file__).resolve().parent / "scenarios"
 _NAME = re.compile(r"^[a-z][a-z0-9_]*$")
 
 
@@ -270,7 +271,7 @@ def parse_scenario(data: dict, source: str = "<dict>") -> Scenario:
 
 
 def load_scenario(path_or_name: str | Path) -> Scenario:
-    """Load ``catalog/scenarios/<name>.toml`` (a bare name) or a TOML file path.
+    """Load a built-in scenario ``pipeline/sim/scenarios/<name>.toml`` (a bare name) or a TOML file path.
 
     Raises
     ------
@@ -279,9 +280,9 @@ def load_scenario(path_or_name: str | Path) -> Scenario:
     """
     p = Path(path_or_name)
     if p.suffix != ".toml" and not p.exists():
-        p = CATALOG_DIR / f"{path_or_name}.toml"
+        p = SCENARIOS_DIR / f"{path_or_name}.toml"
     if not p.is_file():
-        known = sorted(x.stem for x in CATALOG_DIR.glob("*.toml"))
+        known = sorted(x.stem for x in SCENARIOS_DIR.glob("*.toml"))
         raise ConfigError(f"scenario {path_or_name!s}: no such file {p}; known scenarios: {', '.join(known) or '(none)'}")
     try:
         data = tomllib.loads(p.read_text())

@@ -25,6 +25,7 @@ from bench.run import perturb_fix
 from pipeline.ingest import group_by_mission
 from pipeline.io import read_json
 from pipeline.run import run
+from pipeline.run.catalog import ROOT
 from pipeline.run.driver import DEPLOYMENT
 
 SCENARIO = """
@@ -213,7 +214,9 @@ def test_scale_out_on_a_real_dask_cluster_equals_sync(base, fresh, tmp_path):
     root = fresh
     port = _free_port()
     dask = str(Path(sys.executable).with_name("dask"))
-    env = dict(os.environ, OPENBLAS_NUM_THREADS="1")
+    # the workers import the pipeline under test (this checkout), whatever the environment's install points at
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1",
+               PYTHONPATH=os.pathsep.join([str(ROOT)] + [p for p in [os.environ.get("PYTHONPATH")] if p]))
     procs = [subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)]
     try:

@@ -1,4 +1,4 @@
-"""Scenario loading and validation (catalog/scenarios/*.toml)."""
+"""Scenario loading and validation (pipeline/sim/scenarios/*.toml)."""
 
 from __future__ import annotations
 
