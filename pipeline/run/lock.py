@@ -15,6 +15,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from pipeline.errors import LockedError
+from pipeline.layout import DeploymentLayout
 from pipeline.log import get_logger
 
 log = get_logger(__name__)
@@ -40,7 +41,7 @@ def deployment_lock(deployment_dir: Path, wait_s: float = 0.0, poll_s: float = 0
     """
     deployment_dir = Path(deployment_dir)
     deployment_dir.mkdir(parents=True, exist_ok=True)
-    path = deployment_dir / ".lock"
+    path = DeploymentLayout(deployment_dir).lock
     fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
     try:
         deadline = time.monotonic() + wait_s

@@ -24,10 +24,11 @@ from typing import Any
 
 from pipeline.io import digest_json as digest
 from pipeline.io import read_json, sha256_file, write_json
+from pipeline.layout import DeploymentLayout
 
 PACKAGE = Path(__file__).resolve().parents[1]
 #: shared modules every stage's code version includes
-CORE = ("__init__.py", "types.py", "errors.py", "config.py", "schema.py", "geo.py", "io.py")
+CORE = ("__init__.py", "types.py", "errors.py", "config.py", "schema.py", "geo.py", "io.py", "layout.py")
 #: sub-packages of ``pipeline`` whose source makes up each stage's code version
 STAGE_CODE: dict[str, tuple[str, ...]] = {
     "simulate": ("sim", "ocean", "replay"),
@@ -119,7 +120,7 @@ class Manifest:
 
     def __init__(self, deployment_dir: Path, deployment: str):
         self.root = Path(deployment_dir)
-        self.path = self.root / "manifest.json"
+        self.path = DeploymentLayout(self.root).manifest
         try:
             doc = read_json(self.path)
         except (FileNotFoundError, ValueError):
