@@ -16,6 +16,7 @@ import pandas as pd
 from pipeline.aiming.forecasts import fleet, observations, tidal
 from pipeline.config import ReplayParams
 from pipeline.io import read_table, write_table
+from pipeline.layout import DeploymentLayout
 from pipeline.log import get_logger
 from pipeline.schema import FORECASTS, SEGMENTS, empty_frame
 
@@ -42,16 +43,16 @@ def forecast_frame(seg: pd.DataFrame, params: ReplayParams = ReplayParams()) -> 
 
 def forecast(deployment_dir: Path, params: ReplayParams = ReplayParams()) -> list[Path]:
     """Write ``forecasts/<mission>.parquet`` for every mission of the deployment's segments."""
-    deployment_dir = Path(deployment_dir)
-    path = deployment_dir / SEGMENTS.path
+    layout = DeploymentLayout(Path(deployment_dir))
+    path = layout.table(SEGMENTS)
     seg = read_table(path) if path.is_file() else empty_frame(SEGMENTS)
     rows = forecast_frame(seg, params)
     out = []
     for mission, part in rows.groupby("mission", sort=True):
-        out.append(write_table(part.sort_values(["method", "segment_id"]), deployment_dir / "forecasts" /
-                               f"{mission}.parquet", FORECASTS.schema))
+        out.append(write_table(part.sort_values(["method", "segment_id"]), layout.forecasts(str(mission)),
+                               FORECASTS.schema))
     found = rows.groupby("method")["water_vx_mps"].apply(lambda x: int(np.isfinite(x).sum())).to_dict()
-    log.info("forecast %s: %d segments; with a forecast: %s", deployment_dir.name, len(seg),
+    log.info("forecast %s: %d segments; with a forecast: %s", layout.name, len(seg),
              ", ".join(f"{k} {v}" for k, v in sorted(found.items())) or "none")
     return out
 

@@ -13,8 +13,8 @@ from pipeline.cli import deployment_dir
 def register(sub) -> None:
     p = sub.add_parser(
         "report", help="Tables 1-3, figures and the HTML report from the replay",
-        description="Reads DIR/NAME/replay/<mission>.parquet and .tracks.parquet (and the deployment tables, "
-                    "replays/); writes DIR/NAME/reports/tables.{csv,md,tex}, reports/figures/*.png, "
+        description="Reads DIR/NAME/replay/<mission>.parquet, tracks/<mission>.parquet and aims/ (and the "
+                    "deployment tables, replays/); writes DIR/NAME/reports/tables.{csv,md,tex}, reports/figures/*.png, "
                     "reports/index.html and reports/missions/<mission>.html.")
     p.add_argument("deployment_dir", type=deployment_dir, help="DIR/NAME, the deployment's output folder")
     p.add_argument("--open", action="store_true", help="open reports/index.html in the web browser afterwards")

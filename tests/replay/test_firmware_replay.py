@@ -28,12 +28,11 @@ def runs(tmp_path_factory, shared_data):
 
 
 def _rows(dep):
-    return pd.concat([pd.read_parquet(p) for p in sorted((dep / "replay").glob("*.parquet"))
-                      if not p.name.endswith(".tracks.parquet")], ignore_index=True)
+    return pd.concat([pd.read_parquet(p) for p in sorted((dep / "replay").glob("*.parquet"))], ignore_index=True)
 
 
 def _steering(dep):
-    return {p.parent.name: pd.read_parquet(p) for p in sorted((dep / "missions").glob("*/steering.parquet"))}
+    return {p.stem: pd.read_parquet(p) for p in sorted((dep / "steering").glob("*.parquet"))}
 
 
 @pytest.mark.slow
@@ -58,7 +57,7 @@ def test_a_wrong_model_shows_in_the_residuals(runs):
     def median(dep, **kw):
         out = []
         for mission, st in _steering(dep).items():
-            seg = pd.read_parquet(dep / "missions" / mission / "segments.parquet")
+            seg = pd.read_parquet(dep / "segments" / f"{mission}.parquet")
             r = segment_residuals(st, seg["segment_id"].to_numpy(), **kw)["heading_residual_rms_deg"]
             out += list(r[seg["is_dive"].to_numpy(bool)])
         return float(np.nanmedian(out))

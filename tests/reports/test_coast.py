@@ -53,7 +53,7 @@ def test_every_map_draws_a_coastline_or_says_why_not(tmp_path):
     dep = tmp_path / "demo"
     mission = write_synthetic(dep, 4)
     rows = read_table(dep / "replay" / f"{mission}.parquet")
-    tracks = read_table(dep / "replay" / f"{mission}.tracks.parquet")
+    tracks = read_table(dep / "tracks" / f"{mission}.parquet")
     title, legend = _map_texts(rows, tracks)  # beside Santa Catalina Island
     assert any(t.startswith("land: GSHHS") for t in legend) and "open sea" not in title
     assert "synthetic" in title

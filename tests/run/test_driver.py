@@ -25,6 +25,7 @@ from bench.run import perturb_fix
 from pipeline.ingest import group_by_mission
 from pipeline.io import read_json
 from pipeline.run import run
+from pipeline.run.catalog import ROOT
 from pipeline.run.driver import DEPLOYMENT
 
 SCENARIO = """
@@ -149,7 +150,7 @@ def clean(base) -> Path:
 
 def mission_files(root: Path) -> dict[str, list[Path]]:
     groups = group_by_mission([root / "out" / "_generated" / "seed-7" / "tiny" / "archive"])
-    return {m: fs for m, fs in groups.items() if m not in ("", "_unassigned")}
+    return {m: fs for m, fs in groups.items() if m not in ("", "unassigned")}
 
 
 def test_first_run_did_every_stage(base):
@@ -161,7 +162,7 @@ def test_first_run_did_every_stage(base):
         assert all(e["status"] == "ok" for e in man["missions"][m].values())
         rep = man["missions"][m]["replay"]
         assert rep["params"]["replay"]["pitch_deg"] == 26.0 and len(rep["code"]) == 64
-        assert set(rep["outputs"]) == {f"replay/{m}.parquet", f"replay/{m}.tracks.parquet", f"aims/{m}.parquet"}
+        assert set(rep["outputs"]) == {f"replay/{m}.parquet", f"tracks/{m}.parquet", f"aims/{m}.parquet"}
         assert man["missions"][m]["export"]["tools"]["rerun-sdk"] == "0.41.0"
     assert {"simulate", "ingest", "aggregate", "forecast", "report"} <= set(man["deployment_stages"])
     assert pq.read_metadata(clean(base) / "segments.parquet").num_rows == 12
@@ -213,8 +214,9 @@ def test_scale_out_on_a_real_dask_cluster_equals_sync(base, fresh, tmp_path):
     root = fresh
     port = _free_port()
     dask = str(Path(sys.executable).with_name("dask"))
-    # the workers run the code under test (this checkout), whatever the venv was installed from
-    env = dict(os.environ, OPENBLAS_NUM_THREADS="1", PYTHONPATH=str(Path(__file__).resolve().parents[2]))
+    # the workers import the pipeline under test (this checkout), whatever the environment's install points at
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1",
+               PYTHONPATH=os.pathsep.join([str(ROOT)] + [p for p in [os.environ.get("PYTHONPATH")] if p]))
     procs = [subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)]
     try:
@@ -340,6 +342,6 @@ def test_mission_removed_from_the_archive_is_pruned(root):
     dep = root / "out" / "tiny"
     assert target not in read_json(dep / "manifest.json")["missions"]
     assert not (dep / "replay" / f"{target}.parquet").exists() and not (dep / "replays" / f"{target}.rrd").exists()
-    assert not (dep / "missions" / target / "segments.parquet").exists()
+    assert not (dep / "segments" / f"{target}.parquet").exists()
     assert target not in set(pq.read_table(dep / "segments.parquet").column("mission").to_pylist())
     assert ran(s)["aggregate"] == [DEPLOYMENT] and "replay" not in ran(s)
