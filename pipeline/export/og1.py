@@ -118,8 +118,7 @@ def measurements(nav: pd.DataFrame, surf: pd.DataFrame) -> pd.DataFrame:
         f["WAYPOINT_LATITUDE"] = surf["wpt_lat_deg"].to_numpy(float)
         f["WAYPOINT_LONGITUDE"] = surf["wpt_lon_deg"].to_numpy(float)
         if first:
-            f["WATERCURRENTS_U"] = surf["water_vx_mps"].to_numpy(float)
-            f["WATERCURRENTS_V"] = surf["water_vy_mps"].to_numpy(float)
+            f["WATERCURRENTS_U"], f["WATERCURRENTS_V"] = published_current(surf)
         fixes.append(f[np.isfinite(f["TIME"]) & np.isfinite(f["LATITUDE"])])
     out = pd.concat([recs, *fixes], ignore_index=True)
     if len(surf):  # the last fix of a one-fix surfacing is its first fix: keep one record
@@ -156,8 +155,9 @@ _MEAS_ATTRS = {
     "ROLL": ("glider roll, positive starboard down (m_roll)", "ROLL"),
     "WAYPOINT_LATITUDE": ("latitude of the goal waypoint in force (c_wpt_lat)", "WAYPOINT_LATITUDE"),
     "WAYPOINT_LONGITUDE": ("longitude of the goal waypoint in force (c_wpt_lon)", "WAYPOINT_LONGITUDE"),
-    "WATERCURRENTS_U": ("depth-averaged eastward current the glider published at the surfacing (m_water_vx)", ""),
-    "WATERCURRENTS_V": ("depth-averaged northward current the glider published at the surfacing (m_water_vy)", ""),
+    "WATERCURRENTS_U": ("depth-averaged eastward current the glider published at the surfacing for the dive that "
+                        "ended there (m_water_vx at the first fix, else its post-fix update)", ""),
+    "WATERCURRENTS_V": ("depth-averaged northward current published at the surfacing (m_water_vy)", ""),
 }
 _VALID = {"TIME": (1e9, 4e9), "TIME_GPS": (1e9, 4e9), "LATITUDE": (-90.0, 90.0), "LATITUDE_GPS": (-90.0, 90.0),
           "LONGITUDE": (-180.0, 180.0), "LONGITUDE_GPS": (-180.0, 180.0), "DEPTH": (0.0, 10000.0)}
@@ -273,6 +273,18 @@ def write_og1(out_dir: Path, deployment: str, glider: str, nav: pd.DataFrame, su
     return path
 
 
+def published_current(surf: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
+    """The depth-averaged current each surfacing published for the dive that ended there: the
+    first-fix estimate (x_dr_state 2 -> 3), else the later post-fix one when it was set at this
+    surfacing (not a value carried from an earlier one); NaN otherwise (docs/ingest.md)."""
+    own = ~surf["water_v_source"].isin(["carried", "none"]).to_numpy(bool)
+    out = []
+    for first, held in (("first_fix_water_vx_mps", "water_vx_mps"), ("first_fix_water_vy_mps", "water_vy_mps")):
+        f, h = surf[first].to_numpy(float), surf[held].to_numpy(float)
+        out.append(np.where(np.isfinite(f), f, np.where(own, h, np.nan)))
+    return out[0], out[1]
+
+
 def write_dac_current(path: Path, glider: str, surf: pd.DataFrame) -> Path:
     """Write one glider's depth-averaged currents in the IOOS Glider DAC ``u, v, time_uv, lat_uv,
     lon_uv`` convention (one value per surfacing with a published current and a previous dive)."""
@@ -281,11 +293,12 @@ def write_dac_current(path: Path, glider: str, surf: pd.DataFrame) -> Path:
         s = s.sort_values("surfacing_id")
         prev, cur = s.iloc[:-1].reset_index(drop=True), s.iloc[1:].reset_index(drop=True)
         t0, t1 = _seconds(prev["last_fix_time_utc"]), _seconds(cur["time_utc"])
+        u, v = published_current(cur)
         rows.append(pd.DataFrame({
             "time_uv": (t0 + t1) / 2,
             "lat_uv": (prev["last_fix_lat_deg"].to_numpy(float) + cur["gps_lat_deg"].to_numpy(float)) / 2,
             "lon_uv": (prev["last_fix_lon_deg"].to_numpy(float) + cur["gps_lon_deg"].to_numpy(float)) / 2,
-            "u": cur["water_vx_mps"].to_numpy(float), "v": cur["water_vy_mps"].to_numpy(float)}))
+            "u": u, "v": v}))
     uv = pd.concat(rows, ignore_index=True) if rows else pd.DataFrame(columns=["time_uv", "lat_uv", "lon_uv", "u", "v"])
     uv = uv[np.isfinite(uv["u"].astype(float)) & np.isfinite(uv["time_uv"].astype(float))].sort_values("time_uv")
     attrs = {
