@@ -4,7 +4,7 @@ One file ``netcdf/<id>.nc`` per glider of a deployment, ``<id> = <glider>_<start
 ``<platform_serial>_<start_date>_<data_mode>``; the archive has no serial number, so the glider
 name stands for it as the format allows). Its ``N_MEASUREMENTS`` records, in time order, are
 
-* the glider's navigation records (``missions/<m>/navigation.parquet``: TIME, LATITUDE,
+* the glider's navigation records (``navigation/<m>.parquet``: TIME, LATITUDE,
   LONGITUDE, DEPTH, HEADING, PITCH, ROLL, WAYPOINT_*; empty for Dockserver-only archives), and
 * its good GPS fixes (first and last of every surfacing: TIME_GPS, LATITUDE_GPS, LONGITUDE_GPS,
   also as TIME / LATITUDE / LONGITUDE with DEPTH 0, the glider being at the surface), the first
@@ -31,6 +31,7 @@ import pandas as pd
 from pipeline import __version__
 from pipeline.errors import ReplayError
 from pipeline.io import atomic_path, read_table
+from pipeline.layout import DeploymentLayout
 from pipeline.schema import NAVIGATION, REPLAY, SURFACINGS, VOCABULARY, utc_ns
 
 FILL = -9999.9
@@ -91,13 +92,13 @@ def _seconds(values) -> np.ndarray:
 
 def glider_tables(deployment_dir: Path, glider: str) -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFrame]:
     """(navigation, surfacings, replay) rows of one glider, time-ordered."""
-    d = Path(deployment_dir)
-    surf = read_table(d / SURFACINGS.path)
+    lay = DeploymentLayout(deployment_dir)
+    surf = read_table(lay.table(SURFACINGS))
     surf = surf[surf["glider"] == glider].sort_values("time_utc", kind="stable").reset_index(drop=True)
     missions = sorted(set(surf["mission"]))
-    navs = [read_table(p) for m in missions if (p := d / "missions" / m / NAVIGATION.path).is_file()]
+    navs = [read_table(p) for m in missions if (p := lay.part(NAVIGATION, m)).is_file()]
     nav = pd.concat([n for n in navs if len(n)] or [NAVIGATION.schema.empty_table().to_pandas()], ignore_index=True)
-    reps = [read_table(p) for m in missions if (p := d / "replay" / f"{m}.parquet").is_file()]
+    reps = [read_table(p) for m in missions if (p := lay.replay(m)).is_file()]
     rep = pd.concat([r for r in reps if len(r)] or [REPLAY.schema.empty_table().to_pandas()], ignore_index=True)
     return (nav.sort_values("time_utc", kind="stable").reset_index(drop=True), surf,
             rep.sort_values("start_time_utc", kind="stable").reset_index(drop=True))
@@ -117,8 +118,7 @@ def measurements(nav: pd.DataFrame, surf: pd.DataFrame) -> pd.DataFrame:
         f["WAYPOINT_LATITUDE"] = surf["wpt_lat_deg"].to_numpy(float)
         f["WAYPOINT_LONGITUDE"] = surf["wpt_lon_deg"].to_numpy(float)
         if first:
-            f["WATERCURRENTS_U"] = surf["water_vx_mps"].to_numpy(float)
-            f["WATERCURRENTS_V"] = surf["water_vy_mps"].to_numpy(float)
+            f["WATERCURRENTS_U"], f["WATERCURRENTS_V"] = published_current(surf)
         fixes.append(f[np.isfinite(f["TIME"]) & np.isfinite(f["LATITUDE"])])
     out = pd.concat([recs, *fixes], ignore_index=True)
     if len(surf):  # the last fix of a one-fix surfacing is its first fix: keep one record
@@ -155,8 +155,9 @@ _MEAS_ATTRS = {
     "ROLL": ("glider roll, positive starboard down (m_roll)", "ROLL"),
     "WAYPOINT_LATITUDE": ("latitude of the goal waypoint in force (c_wpt_lat)", "WAYPOINT_LATITUDE"),
     "WAYPOINT_LONGITUDE": ("longitude of the goal waypoint in force (c_wpt_lon)", "WAYPOINT_LONGITUDE"),
-    "WATERCURRENTS_U": ("depth-averaged eastward current the glider published at the surfacing (m_water_vx)", ""),
-    "WATERCURRENTS_V": ("depth-averaged northward current the glider published at the surfacing (m_water_vy)", ""),
+    "WATERCURRENTS_U": ("depth-averaged eastward current the glider published at the surfacing for the dive that "
+                        "ended there (m_water_vx at the first fix, else its post-fix update)", ""),
+    "WATERCURRENTS_V": ("depth-averaged northward current published at the surfacing (m_water_vy)", ""),
 }
 _VALID = {"TIME": (1e9, 4e9), "TIME_GPS": (1e9, 4e9), "LATITUDE": (-90.0, 90.0), "LATITUDE_GPS": (-90.0, 90.0),
           "LONGITUDE": (-180.0, 180.0), "LONGITUDE_GPS": (-180.0, 180.0), "DEPTH": (0.0, 10000.0)}
@@ -272,6 +273,18 @@ def write_og1(out_dir: Path, deployment: str, glider: str, nav: pd.DataFrame, su
     return path
 
 
+def published_current(surf: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
+    """The depth-averaged current each surfacing published for the dive that ended there: the
+    first-fix estimate (x_dr_state 2 -> 3), else the later post-fix one when it was set at this
+    surfacing (not a value carried from an earlier one); NaN otherwise (docs/ingest.md)."""
+    own = ~surf["water_v_source"].isin(["carried", "none"]).to_numpy(bool)
+    out = []
+    for first, held in (("first_fix_water_vx_mps", "water_vx_mps"), ("first_fix_water_vy_mps", "water_vy_mps")):
+        f, h = surf[first].to_numpy(float), surf[held].to_numpy(float)
+        out.append(np.where(np.isfinite(f), f, np.where(own, h, np.nan)))
+    return out[0], out[1]
+
+
 def write_dac_current(path: Path, glider: str, surf: pd.DataFrame) -> Path:
     """Write one glider's depth-averaged currents in the IOOS Glider DAC ``u, v, time_uv, lat_uv,
     lon_uv`` convention (one value per surfacing with a published current and a previous dive)."""
@@ -280,11 +293,12 @@ def write_dac_current(path: Path, glider: str, surf: pd.DataFrame) -> Path:
         s = s.sort_values("surfacing_id")
         prev, cur = s.iloc[:-1].reset_index(drop=True), s.iloc[1:].reset_index(drop=True)
         t0, t1 = _seconds(prev["last_fix_time_utc"]), _seconds(cur["time_utc"])
+        u, v = published_current(cur)
         rows.append(pd.DataFrame({
             "time_uv": (t0 + t1) / 2,
             "lat_uv": (prev["last_fix_lat_deg"].to_numpy(float) + cur["gps_lat_deg"].to_numpy(float)) / 2,
             "lon_uv": (prev["last_fix_lon_deg"].to_numpy(float) + cur["gps_lon_deg"].to_numpy(float)) / 2,
-            "u": cur["water_vx_mps"].to_numpy(float), "v": cur["water_vy_mps"].to_numpy(float)}))
+            "u": u, "v": v}))
     uv = pd.concat(rows, ignore_index=True) if rows else pd.DataFrame(columns=["time_uv", "lat_uv", "lon_uv", "u", "v"])
     uv = uv[np.isfinite(uv["u"].astype(float)) & np.isfinite(uv["time_uv"].astype(float))].sort_values("time_uv")
     attrs = {
@@ -315,7 +329,7 @@ def write_dac_current(path: Path, glider: str, surf: pd.DataFrame) -> Path:
 
 def gliders(deployment_dir: Path) -> list[str]:
     """Gliders with surfacings in the deployment, sorted."""
-    surf = read_table(Path(deployment_dir) / SURFACINGS.path)
+    surf = read_table(DeploymentLayout(deployment_dir).table(SURFACINGS))
     return sorted(set(surf["glider"].astype(str)))
 
 
@@ -330,11 +344,12 @@ def export_og1(deployment_dir: Path, gliders_: Collection[str] | None = None,
         No surfacings table, or a glider with nothing to export.
     """
     d = Path(deployment_dir)
-    if not (d / SURFACINGS.path).is_file():
-        raise ReplayError(f"{d / SURFACINGS.path}: not found; run `python -m pipeline ingest` first")
+    lay = DeploymentLayout(d)
+    if not lay.table(SURFACINGS).is_file():
+        raise ReplayError(f"{lay.table(SURFACINGS)}: not found; run `python -m pipeline ingest` first")
     out: list[Path] = []
     for glider in sorted(gliders_) if gliders_ is not None else gliders(d):
         nav, surf, rep = glider_tables(d, glider)
-        out.append(write_og1(d / "netcdf", d.name, glider, nav, surf, rep, metadata))
-        out.append(write_dac_current(d / "netcdf" / f"{glider}_depth_averaged_current.nc", glider, surf))
+        out.append(write_og1(lay.netcdf_dir, d.name, glider, nav, surf, rep, metadata))
+        out.append(write_dac_current(lay.netcdf_dir / f"{glider}_depth_averaged_current.nc", glider, surf))
     return out

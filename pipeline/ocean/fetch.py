@@ -33,15 +33,16 @@ from pipeline import geo, io
 from pipeline.config import MAX_WAYPOINT_RANGE_M, OceanSourceSpec, ReplayParams
 from pipeline.errors import (ConfigError, NotCoveredError, OutsideSpatialCoverageError, OutsideTemporalCoverageError,
                              PipelineError)
+from pipeline.layout import DeploymentLayout
 from pipeline.log import get_logger
 from pipeline.ocean import cache, zoo
 from pipeline.ocean.base import LEVELS_CUT_ATTR
 from pipeline.ocean.generator import write_roms
 from pipeline.ocean.gridded import GriddedReader, Sigma
-from pipeline.ocean.source import (files_for_times, is_remote, open_dataset, open_reader, reader_from_dataset,
-                                   source_paths, with_retries)
+from pipeline.ocean.source import (files_for_times, is_remote, open_copernicus, open_dataset, open_reader,
+                                   reader_from_dataset, source_paths, with_retries)
 from pipeline.ocean.vertical import z_levels
-from pipeline.schema import utc_ns
+from pipeline.schema import SEGMENTS, utc_ns
 
 log = get_logger(__name__)
 
@@ -89,12 +90,12 @@ class FetchResult:
 
 
 def mission_segments(deployment_dir: Path, missions: Collection[str] | None = None) -> dict[str, pd.DataFrame]:
-    """Segments per mission from ingest's partitions (``missions/<m>/segments.parquet``)."""
-    base = Path(deployment_dir) / "missions"
-    files = sorted(base.glob("*/segments.parquet"))
-    if not files:
-        raise ConfigError(f"{base}: no missions/*/segments.parquet; run `ingest` for this deployment first")
-    out = {f.parent.name: io.read_table(f) for f in files if f.parent.name != "_unassigned"}
+    """Segments per mission from ingest's partitions (``segments/<mission>.parquet``)."""
+    layout = DeploymentLayout(deployment_dir)
+    ids = layout.ingested_missions()
+    if not ids:
+        raise ConfigError(f"{layout.part_dir(SEGMENTS)}: no <mission>.parquet; run `ingest` for this deployment first")
+    out = {m: io.read_table(layout.part(SEGMENTS, m)) for m in ids}
     if missions is not None:
         unknown = sorted(set(missions) - set(out))
         if unknown:
@@ -229,10 +230,15 @@ def _check_remote_read(sub: xr.Dataset, paths: list[str], what: str) -> None:
         netCDF4.Dataset(p).close()
 
 
+#: the encoding a subset keeps of its source: packed products (HYCOM's shorts with scale_factor)
+#: stay packed with the same bits; without scale_factor the dtype would truncate the values
+_KEPT_ENCODING = ("_FillValue", "missing_value", "dtype", "scale_factor", "add_offset")
+
+
 def _write_subset(sub: xr.Dataset, path: Path) -> None:
     for name in sub.variables:
         enc = sub[name].encoding
-        sub[name].encoding = {k: enc[k] for k in ("_FillValue", "dtype") if k in enc}
+        sub[name].encoding = {k: enc[k] for k in _KEPT_ENCODING if k in enc}
         if sub[name].ndim > 1:
             sub[name].encoding.update(zlib=True, complevel=1)
     with io.atomic_path(path) as tmp:
@@ -290,10 +296,13 @@ def _fetch_real(spec: OceanSourceSpec, seg: pd.DataFrame, cache_dir: Path, missi
         paths = [p for p in dict.fromkeys(paths) if is_remote(p) or Path(p).is_file()]
         if not paths:
             raise ConfigError(f"ocean source {spec.name!r}: no files of template {spec.path!r} for {t0}..{t1}")
-    else:
+    elif spec.location != "copernicusmarine":
         paths = files_for_times(source_paths(spec), t0, t1)
     what = f"fetch {spec.name} for mission {mission}"
-    ds = open_dataset(paths, what, retry=False)
+    if spec.location == "copernicusmarine":
+        ds, paths = open_copernicus(spec.path), [f"copernicusmarine:{spec.path}"]
+    else:
+        ds = open_dataset(paths, what, retry=False)
     reader = reader_from_dataset(ds, spec.name, spec.kind)
     status = _coverage_status(reader, seg)
     covered = seg[[s["error"] == "" for s in status]]
@@ -339,8 +348,9 @@ def fetch(deployment_dir: Path, spec: OceanSourceSpec, cache_dir: Path,
     cache_dir.mkdir(parents=True, exist_ok=True)
     result = FetchResult()
     for mission, seg in mission_segments(deployment_dir, missions).items():
-        record_path = deployment_dir / "ocean" / f"{mission}.json"
-        request = _key(spec.to_dict(), params.max_dive_s, params.speed_mps, seg[["segment_id", "start_time_utc", "end_time_utc", "start_lat_deg",
+        record_path = DeploymentLayout(deployment_dir).ocean_record(mission)
+        request = _key(spec.to_dict(), params.max_dive_s, params.speed_mps, seg[["segment_id", "start_time_utc",
+                                                                                 "end_time_utc", "start_lat_deg",
                                              "start_lon_deg", "wpt_lat_deg", "wpt_lon_deg", "end_lat_deg",
                                              "end_lon_deg", "max_depth_m"]].to_json(date_format="iso"))
         if record_path.exists():
@@ -364,7 +374,7 @@ def fetch(deployment_dir: Path, spec: OceanSourceSpec, cache_dir: Path,
             path, fresh = _synthetic(spec, seg, cache_dir, mission, params)
             status = [{"segment_id": int(s), "error": "", "message": ""} for s in seg["segment_id"]]
             paths = ["synthetic"]
-        elif spec.location in ("opendap", "template") and is_remote(spec.path):
+        elif spec.location == "copernicusmarine" or (spec.location in ("opendap", "template") and is_remote(spec.path)):
             # a whole try reopens the source: a connection that broke mid-read stays broken
             path, fresh, status, paths = with_retries(lambda: _fetch_real(spec, seg, cache_dir, mission, params),
                                                       f"fetch {spec.name} for mission {mission}")
@@ -398,7 +408,7 @@ def fetch(deployment_dir: Path, spec: OceanSourceSpec, cache_dir: Path,
 
 def open_fetched(deployment_dir: Path, mission: str) -> GriddedReader:
     """A reader over the subset :func:`fetch` cached for ``mission``."""
-    record_path = Path(deployment_dir) / "ocean" / f"{mission}.json"
+    record_path = DeploymentLayout(deployment_dir).ocean_record(mission)
     if not record_path.exists():
         raise ConfigError(f"{record_path} not found: run `fetch` for this deployment first")
     rec = io.read_json(record_path)

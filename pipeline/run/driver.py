@@ -24,13 +24,12 @@ from pipeline.run.catalog import Deployment, find_descriptors, load_descriptor
 from pipeline.run.executor import RECYCLE_DEPLOYMENT_RSS_BYTES, Executor
 from pipeline.run.lock import deployment_lock
 from pipeline.run.manifest import HashCache, Manifest, code_version
-from pipeline.schema import REJECTS, SEGMENTS
+from pipeline.schema import REJECTS, REPLAY, SEGMENTS
 
 log = get_logger(__name__)
 #: full tracebacks of failed stages: the run's log file only (the console gets the first line)
 trace_log = get_logger("pipeline.trace")
 DEPLOYMENT = "(deployment)"
-LOG_FILE = Path("logs") / "run.log"
 
 
 def first_line(text: str) -> str:
@@ -127,7 +126,7 @@ class _DeploymentRun:
                  strict: bool = True):
         self.dep, self.executor, self.only, self.summary, self.strict = dep, executor, only, summary, strict
         self.manifest = Manifest(dep.deployment_dir, dep.name)
-        self.hashes = HashCache(dep.deployment_dir / ".hashcache.json")
+        self.hashes = HashCache(dep.layout.hash_cache)
         self.sources: dict[str, tuple[Path, ...]] = {}
         self.shared: tuple[Path, ...] = ()
 
@@ -254,6 +253,7 @@ class _DeploymentRun:
         s = self.summary
         if self.dep.simulate is not None and not self.deployment_stage("simulate", check_content=False):
             return
+        self.dep.layout.remove_legacy()  # an older version's tree would mix schemas in replay/
         s.missions = self.missions()
         ingested = self.mission_stage("ingest", s.missions)
         self.deployment_stage("ingest", self.shared, announce=False)  # a failure is reported; the missions go on
@@ -268,15 +268,15 @@ class _DeploymentRun:
                     len(ingested) - len(ready), len(ingested))
         replayed = self.mission_stage("replay", self.mission_stage("fetch", ready))
         exported = self.mission_stage("export", replayed)
-        if any((self.dep.deployment_dir / "replay").glob("*.parquet")):  # after export: its pages link the replays
+        if self.dep.layout.parts(REPLAY):  # after export: its pages link the replays
             self.deployment_stage("report")
         self.mission_stage("verify", exported)
-        if any((self.dep.deployment_dir / "replay").glob("*.parquet")):
+        if self.dep.layout.parts(REPLAY):
             self.deployment_stage("og1")
         for m in s.missions_skipped():
             log.info("%s %s: nothing to do", self.dep.name, m)
-        d = self.dep.deployment_dir
-        s.segments, s.rejects = stages.num_rows(d / SEGMENTS.path), stages.num_rows(d / REJECTS.path)
+        lay = self.dep.layout
+        s.segments, s.rejects = stages.num_rows(lay.table(SEGMENTS)), stages.num_rows(lay.table(REJECTS))
 
 
 def run_one(dep: Deployment, executor: Executor, missions: Collection[str] | None = None,
@@ -284,9 +284,9 @@ def run_one(dep: Deployment, executor: Executor, missions: Collection[str] | Non
     """Run one loaded deployment under its lock; never raises a PipelineError (it is summarised).
     ``strict``: a ``missions`` id not in the archive is an error (else it is ignored: several
     deployments run, each takes the ids it has)."""
-    summary = DeploymentSummary(dep.name, str(dep.descriptor), log_path=str(dep.deployment_dir / LOG_FILE))
+    summary = DeploymentSummary(dep.name, str(dep.descriptor), log_path=str(dep.layout.run_log))
     try:
-        with deployment_lock(dep.deployment_dir, wait_s=lock_wait_s), run_log(dep.deployment_dir / LOG_FILE):
+        with deployment_lock(dep.deployment_dir, wait_s=lock_wait_s), run_log(dep.layout.run_log):
             log.info("run of %s (%s) starts", dep.name, dep.descriptor)
             for folder in (dep.deployment_dir, dep.generated_dir if dep.simulate else None):
                 stale = remove_stale_tmp(folder) if folder else []

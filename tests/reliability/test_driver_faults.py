@@ -122,7 +122,7 @@ def test_a_corrupted_cached_subset_is_fetched_again(base, root):
 
 def test_an_output_changed_in_place_with_its_mtime_kept_is_recomputed(base, root):
     dep = root / "out" / "tiny"
-    target = sorted((dep / "replay").glob("*.tracks.parquet"))[0]
+    target = sorted((dep / "tracks").glob("*.parquet"))[0]
     mission = target.name.split(".")[0]
     _damage_keeping_mtime(target)
     s = run([root / "desc.toml"], scheduler="sync")

@@ -21,10 +21,9 @@ OCEAN = UniformCurrent(name="uniform-test", u_east_mps=0.05, v_north_mps=-0.03)
 
 def test_replay_writes_every_segment(deployment):
     paths = replay(deployment, ocean=OCEAN)
-    assert sorted(str(p.relative_to(deployment)) for p in paths) == sorted(
-        [f"{d}/{m}{x}" for m in ("g-2016-253-0", "g-2016-260-1")
-         for d, x in (("replay", ".parquet"), ("replay", ".tracks.parquet"), ("aims", ".parquet"))])
-    seg = read_table(deployment / "missions" / "g-2016-253-0" / "segments.parquet")
+    assert sorted(f"{p.parent.name}/{p.name}" for p in paths) == sorted(
+        [f"{d}/{m}.parquet" for m in ("g-2016-253-0", "g-2016-260-1") for d in ("replay", "tracks", "aims")])
+    seg = read_table(deployment / "segments" / "g-2016-253-0.parquet")
     rows = read_table(deployment / "replay" / "g-2016-253-0.parquet")
     assert list(rows.columns) == REPLAY.names and len(rows) == len(seg)
     assert problem_flags(rows["flags"]).tolist()[:3] == ["no_current_estimate", "", "no_waypoint"]
@@ -55,7 +54,7 @@ def test_replay_writes_every_segment(deployment):
 
 def test_tracks_are_decimated_to_a_minute(deployment):
     replay(deployment, ocean=OCEAN, missions=["g-2016-260-1"])
-    tracks = read_table(deployment / "replay" / "g-2016-260-1.tracks.parquet")
+    tracks = read_table(deployment / "tracks" / "g-2016-260-1.parquet")
     rows = read_table(deployment / "replay" / "g-2016-260-1.parquet")
     assert list(tracks.columns) == TRACKS.names
     assert set(tracks["segment_id"]) == set(rows["segment_id"])
@@ -111,7 +110,7 @@ def _write_steering(dep, seg, c_heading_deg):
         "wpt_lat_deg": r["wpt_lat_deg"], "wpt_lon_deg": r["wpt_lon_deg"], "water_vx_mps": r["water_vx_mps"],
         "water_vy_mps": r["water_vy_mps"], "avg_speed_mps": ReplayParams().speed_mps, "current_correction": True,
     })
-    write_table(st, dep / "missions" / r["mission"] / STEERING.path, STEERING.schema)
+    write_table(st, dep / "steering" / f"{r['mission']}.parquet", STEERING.schema)
     return st
 
 
@@ -145,7 +144,7 @@ def test_cli_replay_and_report(deployment, tmp_path, capsys):
     from pipeline.cli import main
     from pipeline.ocean.generator import write_roms
 
-    seg = read_table(deployment / "missions" / "g-2016-260-1" / "segments.parquet")
+    seg = read_table(deployment / "segments" / "g-2016-260-1.parquet")
     path = write_roms(tmp_path / "u.nc", UniformCurrent(u_east_mps=0.05, v_north_mps=-0.03),
                       lat_range=(33.9, 34.1), lon_range=(-120.1, -119.9),
                       times=np.array(["2016-09-09T12", "2016-09-11T12"], dtype="datetime64[ns]"),
