@@ -13,7 +13,7 @@ import numpy as np
 import pandas as pd
 
 from pipeline.geo import nmea_to_decimal
-from pipeline.ingest.build import _at, _utc
+from pipeline.ingest.build import _utc
 from pipeline.ingest.firmware import Sensors, held, valid
 from pipeline.ingest.files import glider_of
 from pipeline.schema import NAVIGATION, empty_frame
@@ -33,25 +33,28 @@ def navigation(s: Sensors | None, files: list[str], deployment: str, mission: st
     """The NAVIGATION rows of one mission from its binary series (empty frame when none)."""
     if not s:
         return empty_frame(NAVIGATION)
-    keys = [np.stack([valid(s, name)[0], valid(s, name)[2].astype(float)], axis=1) for name in NAV_SENSORS]
-    keys = [k for k in keys if len(k)]
-    if not keys:
+    series = {name: valid(s, name) for name in NAV_SENSORS}
+    times = [x[0] for x in series.values() if len(x[0])]
+    if not times:
         return empty_frame(NAVIGATION)
-    rec = np.unique(np.concatenate(keys), axis=0)  # (time, file) sorted by time
-    t, f = rec[:, 0], rec[:, 1].astype(np.int32)
-    df = pd.DataFrame({"time_s": t, "file": f})
+    t = np.unique(np.concatenate(times))  # one row per record time (sbd + dbd of a segment: one row)
+    cols: dict[str, np.ndarray] = {}
+    file = np.full(t.size, -1, dtype=np.int64)
     for name, (col, convert) in NAV_SENSORS.items():
-        tv, vv, fv = valid(s, name)
-        raw = _at({name: (tv, vv, fv)}, name, t, f)
-        df[col] = np.asarray(convert(raw), dtype=float)
-    df = df.groupby("time_s", sort=True).first().reset_index()  # first non-missing value per column
+        tv, vv, fv = series[name]
+        j = np.searchsorted(tv, t, side="left")  # the first file's value logged at that time
+        jj = np.clip(j, 0, max(tv.size - 1, 0))
+        hit = (j < tv.size) & (tv[jj] == t) if tv.size else np.zeros(t.size, bool)
+        cols[col] = np.where(hit, np.asarray(convert(vv[jj]) if tv.size else np.nan, dtype=float), np.nan)
+        file = np.where((file < 0) & hit, fv[jj] if tv.size else -1, file)
+    df = pd.DataFrame({"time_s": t, **cols})
     for sensor, col in (("c_wpt_lat", "wpt_lat_deg"), ("c_wpt_lon", "wpt_lon_deg")):
         tw, vw, _ = valid(s, sensor)
-        df[col] = nmea_to_decimal(held(tw, vw, df["time_s"].to_numpy()))
+        df[col] = nmea_to_decimal(held(tw, vw, t))
     unset = (df["wpt_lat_deg"] == 0) & (df["wpt_lon_deg"] == 0)  # (0, 0): no waypoint set
     df.loc[unset, ["wpt_lat_deg", "wpt_lon_deg"]] = np.nan
-    df["source_file"] = np.asarray(files, dtype=object)[df["file"].to_numpy()] if files else ""
-    df["time_utc"] = _utc(df["time_s"].to_numpy())
+    df["source_file"] = np.asarray(files, dtype=object)[file] if files else ""
+    df["time_utc"] = _utc(t)
     df["deployment"], df["mission"] = deployment, mission
     df["glider"] = glider_of(mission)
     return df[NAVIGATION.names]

@@ -352,7 +352,9 @@ def _relative(df: pd.DataFrame, root: Path) -> pd.DataFrame:
     """``df`` with ``source_file`` relative to the archive ``root`` (absolute paths are machine-specific)."""
     if "source_file" not in df.columns or not len(df):
         return df
-    return df.assign(source_file=[relative_source(s, root) if os.path.isabs(s) else s for s in df["source_file"]])
+    codes, names = pd.factorize(df["source_file"].to_numpy(object))  # a few files, many rows: each path once
+    rel = np.asarray([relative_source(n, root) if os.path.isabs(n) else n for n in names], dtype=object)
+    return df.assign(source_file=rel[codes] if len(rel) else df["source_file"])
 
 
 def _write_all(jobs: list[tuple[pd.DataFrame, Path, object, Path | None]]) -> None:

@@ -6,20 +6,30 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from pathlib import Path
 
 import pandas as pd
 import pytest
 
 from pipeline.ingest import ingest
 from pipeline.ingest.files import read_header
+from pipeline.io import archive_root
 from tests.reliability.bad_inputs import CAC, CASES, Case, base_archive
+
+
+def _table(path):
+    """A deployment table with its ``source_file`` made absolute again (it is stored relative to the
+    archive root recorded in the file)."""
+    df, root = pd.read_parquet(path), archive_root(path)
+    if root is not None and "source_file" in df:
+        df["source_file"] = [str(Path(root) / s) if s and not Path(s).is_absolute() else s for s in df["source_file"]]
+    return df
 
 
 def _ingest(archive, out):
     ingest([archive], "dep", out, cache_dirs=[archive / "cac" if (archive / "cac").is_dir() else CAC])
     d = out / "dep"
-    return pd.read_parquet(d / "surfacings.parquet"), pd.read_parquet(d / "rejects.parquet"), \
-        pd.read_parquet(d / "segments.parquet")
+    return _table(d / "surfacings.parquet"), _table(d / "rejects.parquet"), _table(d / "segments.parquet")
 
 
 @pytest.fixture(scope="module")
@@ -73,5 +83,5 @@ def test_every_bad_input_at_once_through_the_command_line(tmp_path):
                            "--out", str(tmp_path / "out"), "--cache-dir", str(CAC)],
                           capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0 and "Traceback" not in proc.stderr, proc.stderr[-3000:]
-    rej = pd.read_parquet(tmp_path / "out" / "dep" / "rejects.parquet")
+    rej = _table(tmp_path / "out" / "dep" / "rejects.parquet")
     assert {str(v) for v in victims} <= set(rej["source_file"])

@@ -8,6 +8,8 @@ import pytest
 import math
 import statistics
 
+import numpy as np
+
 from pipeline.run import find_descriptors, run
 from pipeline.run.catalog import ROOT
 
@@ -66,6 +68,9 @@ def _tables_recomputed(rows: pd.DataFrame, csv: pd.DataFrame, name: str) -> None
             assert got.loc[(table, "median"), "range_m"] == pytest.approx(statistics.median(values)), (name, table)
     if n_not_dive:
         assert got.loc[("table1", "excluded_not_a_dive"), "range_m"] == n_not_dive, name
+    oracle = got["range_m"].get(("methods", "oracle:median_realised_miss_m"))
+    if oracle is not None and np.isfinite(oracle):
+        assert oracle < 5.0, name  # aiming with the realised current lands on W: a check of the scoring
     arrivals = [r.actual_error_m for r in rows.itertuples()
                 if r.surface_reason == "waypoint" and not set(str(r.flags).split(";")) & _OUT["surfacing_error"]
                 and math.isfinite(r.actual_error_m)]
