@@ -116,9 +116,10 @@ SEGMENTS = Table(
         Col("water_vx_mps", F64, "m/s", "eastward current in force at the dive (its start surfacing's); NaN when none"),
         Col("water_vy_mps", F64, "m/s", "northward current in force at the dive; NaN when none"),
         Col("water_v_source", STR, "", "where water_v* came from (the start surfacing's water_v_source)"),
-        Col("realised_water_vx_mps", F64, "m/s", "eastward current the glider computed at the end surfacing's first fix: its estimate "
-                                                 "of the current over this segment (NaN when not logged)"),
-        Col("realised_water_vy_mps", F64, "m/s", "northward realised current (end surfacing's first_fix_water_vy_mps)"),
+        Col("realised_water_vx_mps", F64, "m/s", "eastward current the glider estimated over this segment at its end surfacing: the "
+                                                 "first-fix value, else that surfacing's own post-fix or dialog value (not a "
+                                                 "carried one); NaN when none"),
+        Col("realised_water_vy_mps", F64, "m/s", "northward realised current (as realised_water_vx_mps)"),
         Col("current_correction", BOOL, "", "u_use_current_correction in force at the dive (null: not logged). In replay rows: "
                                             "the value the on-board aim used (logged, else the mission files, else the default)"),
         Col("current_correction_source", STR, "", "binary | dialog | none; in replay rows also mission_file | default | config "

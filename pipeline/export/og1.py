@@ -32,6 +32,7 @@ from pipeline import __version__
 from pipeline.errors import ReplayError
 from pipeline.io import atomic_path, read_table
 from pipeline.layout import DeploymentLayout
+from pipeline.ingest.firmware import published_current
 from pipeline.schema import NAVIGATION, REPLAY, SURFACINGS, VOCABULARY, utc_ns
 
 FILL = -9999.9
@@ -271,18 +272,6 @@ def write_og1(out_dir: Path, deployment: str, glider: str, nav: pd.DataFrame, su
             "Conventions": "CF-1.8, ACDD-1.3, OG-1.0",
         } | meta)
     return path
-
-
-def published_current(surf: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
-    """The depth-averaged current each surfacing published for the dive that ended there: the
-    first-fix estimate (x_dr_state 2 -> 3), else the later post-fix one when it was set at this
-    surfacing (not a value carried from an earlier one); NaN otherwise (docs/ingest.md)."""
-    own = ~surf["water_v_source"].isin(["carried", "none"]).to_numpy(bool)
-    out = []
-    for first, held in (("first_fix_water_vx_mps", "water_vx_mps"), ("first_fix_water_vy_mps", "water_vy_mps")):
-        f, h = surf[first].to_numpy(float), surf[held].to_numpy(float)
-        out.append(np.where(np.isfinite(f), f, np.where(own, h, np.nan)))
-    return out[0], out[1]
 
 
 def write_dac_current(path: Path, glider: str, surf: pd.DataFrame) -> Path:

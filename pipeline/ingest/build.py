@@ -211,6 +211,7 @@ def segments(surf: pd.DataFrame, sensors: fw.Sensors | None = None, rules: Surfa
     t0 = pd.DatetimeIndex(a["last_fix_time_utc"]).asi8 / 1e9
     t1 = pd.DatetimeIndex(b["time_utc"]).asi8 / 1e9
     rng, _ = inverse(a["last_fix_lat_deg"], a["last_fix_lon_deg"], a["wpt_lat_deg"], a["wpt_lon_deg"])
+    realised = fw.published_current(b)
     seg = pd.DataFrame({
         "deployment": a["deployment"].to_numpy(), "glider": a["glider"].to_numpy(), "mission": a["mission"].to_numpy(),
         "segment_id": np.arange(n, dtype=np.int32),
@@ -221,8 +222,7 @@ def segments(surf: pd.DataFrame, sensors: fw.Sensors | None = None, rules: Surfa
         "end_lat_deg": b["gps_lat_deg"].to_numpy(), "end_lon_deg": b["gps_lon_deg"].to_numpy(),
         "water_vx_mps": a["water_vx_mps"].to_numpy(float), "water_vy_mps": a["water_vy_mps"].to_numpy(float),
         "water_v_source": a["water_v_source"].to_numpy(object),
-        "realised_water_vx_mps": b["first_fix_water_vx_mps"].to_numpy(float),
-        "realised_water_vy_mps": b["first_fix_water_vy_mps"].to_numpy(float),
+        "realised_water_vx_mps": realised[0], "realised_water_vy_mps": realised[1],
         "current_correction": a["current_correction"].array,
         "current_correction_source": a["current_correction_source"].to_numpy(object),
         "end_dr_lat_deg": b["dr_lat_deg"].to_numpy(float), "end_dr_lon_deg": b["dr_lon_deg"].to_numpy(float),

@@ -13,6 +13,7 @@ Everything here is vectorised over the surfacings of one mission; series are the
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 
 from pipeline.geo import SLOCUM_NO_VALUE
 
@@ -163,6 +164,18 @@ def carry_forward(vx: np.ndarray, vy: np.ndarray, source: np.ndarray, start: tup
     return vx, vy, source
 
 
+def published_current(surf: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
+    """The depth-averaged current each surfacing published for the dive that ended there: the
+    first-fix estimate (x_dr_state 2 -> 3), else the later post-fix one when it was set at this
+    surfacing (not a value carried from an earlier one); NaN otherwise (docs/ingest.md)."""
+    own = ~surf["water_v_source"].isin(["carried", "none"]).to_numpy(bool)
+    out = []
+    for first, held in (("first_fix_water_vx_mps", "water_vx_mps"), ("first_fix_water_vy_mps", "water_vy_mps")):
+        f, h = surf[first].to_numpy(float), surf[held].to_numpy(float)
+        out.append(np.where(np.isfinite(f), f, np.where(own, h, np.nan)))
+    return out[0], out[1]
+
+
 def last_current(s: Sensors) -> tuple[float, float]:
     """The last m_water_vx / m_water_vy a mission's files logged (what the glider held at its end)."""
     tx, vx, _ = valid(s, "m_water_vx")
@@ -193,5 +206,5 @@ def underwater(s: Sensors, t0: np.ndarray, t1: np.ndarray) -> tuple[np.ndarray, 
     return logged, np.where(logged, dived, False), secs
 
 
-__all__ = ["carry_forward", "current_in_force", "depth_series", "held", "last_current", "setting_at", "stay_windows", "transitions",
+__all__ = ["carry_forward", "current_in_force", "depth_series", "published_current", "held", "last_current", "setting_at", "stay_windows", "transitions",
            "underwater", "valid"]

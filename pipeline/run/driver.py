@@ -211,9 +211,9 @@ class _DeploymentRun:
             self.executor.recycle()  # memory stays bounded by the largest mission, not their number
             self._timed(stage, t0)
         if missions:
-            n_bad = len(pending) - (len(good) - (len(missions) - len(stale)))
+            n_bad = n_run - (len(good) - (len(missions) - len(stale)))
             console("%s %s: %d mission(s) run, %d up to date%s (%.1f s)", self.dep.name, stage,
-                    len(pending) - n_bad, len(missions) - len(stale), f", {n_bad} FAILED" if n_bad else "",
+                    n_run - n_bad, len(missions) - len(stale), f", {n_bad} FAILED" if n_bad else "",
                     time.perf_counter() - t0)
         return [m for m in missions if m in good]
 
