@@ -13,7 +13,7 @@ from pipeline.run.catalog import ROOT
 from pipeline.run.driver import DEPLOYMENT, DeploymentSummary, RunSummary
 
 #: the stages of a run of a descriptor that generates its archive
-STAGES = ("simulate", "ingest", "aggregate", "fetch", "replay", "export", "report", "verify")
+STAGES = ("simulate", "ingest", "aggregate", "forecast", "fetch", "replay", "export", "report", "verify", "og1")
 
 
 @pytest.mark.slow

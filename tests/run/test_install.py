@@ -58,7 +58,8 @@ def test_wheel_in_a_fresh_venv_runs_the_demo_from_another_folder(tmp_path):
     assert Path(where).is_relative_to(venv), where  # the installed copy, not the checkout
     assert _sh([exe, "--version"], work, env).strip() == f"glider-replay {__version__}"
     out = _sh([exe, "run", "my.toml", "--scheduler", "sync"], work, env, timeout=900)
-    assert "6 missions: 6 run" in out and "0 failed" in out, out
+    # the summary table: demo, 6 missions, 6 run, 0 up to date, 0 failed, 138 segments, 0 rejects
+    assert any(line.split()[:7] == ["demo", "6", "6", "0", "0", "138", "0"] for line in out.splitlines()), out
     dep = work / "out" / "demo"
     assert len(pd.read_parquet(dep / "replay")) == len(pd.read_parquet(dep / "segments.parquet")) == 138
     assert (dep / "reports" / "tables.md").is_file() and sorted((dep / "netcdf").glob("*_R.nc"))
