@@ -9,6 +9,10 @@ OnboardForm = Literal["firmware", "exact"]
 #: Which aiming algorithm a virtual glider (simulator) or a replay column uses.
 AimMethod = Literal["glider", "ocean"]
 
+#: The simulator's truth flight: ``slocum`` (hydrodynamic flight navigated by the firmware,
+#: :mod:`pipeline.sim.slocum`) or ``kinematic`` (the replay's own sawtooth and one aim per dive).
+SimFlightModel = Literal["slocum", "kinematic"]
+
 #: Shapes of ocean-model products a reader understands.
 OceanKind = Literal["roms", "depth_level", "cf"]
 

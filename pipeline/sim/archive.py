@@ -77,7 +77,7 @@ def _dialog(row: pd.Series, run: Run, mission_counter: int, label: str, mission_
         f"   sensor:m_vacuum(inHg)=7.95 {age - 6.0:13.3f} secs ago",
         f"   sensor:m_water_vx(m/s)={row.water_vx_mps!r} {age - 1.0:13.3f} secs ago",
         f"   sensor:m_water_vy(m/s)={row.water_vy_mps!r} {age - 1.0:13.3f} secs ago",
-        f"   sensor:m_avg_speed(m/s)={run.settings.speed_mps!r} {age - 1.0:13.3f} secs ago",
+        f"   sensor:m_avg_speed(m/s)={float(row.avg_speed_mps)!r} {age - 1.0:13.3f} secs ago",
         "devices:(t/m/s) errs:   0/   0/   0 warn:   0/   0/   0 odd:   0/   0/   0",
         "",
         "   Hit Control-R to RESUME the mission, i.e. dive!",
@@ -118,7 +118,7 @@ def mission_files(run: Run, ma_number: int, label: str) -> dict[str, str]:
           "sensor: c_console_on(bool) 1 # AUTO_ON_AUTO_OFF_UW_NOCD\n\n"
           "behavior: surface\n"
           "\tb_arg: start_when(enum) 8 # BAW_WHEN_HIT_WAYPOINT\n"
-          "\tb_arg: when_wpt_dist(m) 10 # how close to the waypoint before surfacing\n"
+          f"\tb_arg: when_wpt_dist(m) {s.arrival_radius_m:g} # how close to the waypoint before surfacing\n"
           f"\tb_arg: gps_wait_time(sec) {s.gps_acquire_s:.0f} # wait for GPS\n"
           f"\tb_arg: keystroke_wait_time(sec) {s.surface_time_s:.0f} # at the surface\n"
           "\tb_arg: end_action(enum) 1 # WAIT_FOR_CTRL-C_OR_RESUME\n\n"

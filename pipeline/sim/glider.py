@@ -115,6 +115,15 @@ def fly_missions(runs: list[Run], truth: OceanReader, model: OceanReader, seed: 
     pandas.DataFrame
         Columns of :data:`pipeline.schema.TRUTH`, ordered by run and surfacing.
     """
+    slocum = np.array([r.settings.flight_model == "slocum" for r in runs])
+    if slocum.any():
+        from pipeline.sim.slocum import fly_slocum  # it uses this module's surface helpers
+
+        parts = [fly_slocum([r for r, s in zip(runs, slocum) if s], truth, model, seed, model_error_mps)]
+        if not slocum.all():
+            parts.append(fly_missions([r for r, s in zip(runs, slocum) if not s], truth, model, seed, noise,
+                                      model_error_mps=model_error_mps))
+        return pd.concat(parts, ignore_index=True)
     n = len(runs)
     speed, pitch, depth = _col(runs, "speed_mps"), _col(runs, "pitch_deg"), _col(runs, "max_depth_m")
     acquire, stay = _col(runs, "gps_acquire_s"), _col(runs, "surface_time_s")
@@ -187,7 +196,10 @@ def fly_missions(runs: list[Run], truth: OceanReader, model: OceanReader, seed: 
             segment_length_m=prev_len[act], surfacing_error_m=err_true,
             wpt_lat_deg=w[:, 0], wpt_lon_deg=w[:, 1], aim_glider_lat_deg=ag_lat, aim_glider_lon_deg=ag_lon,
             aim_ocean_lat_deg=ao_lat, aim_ocean_lon_deg=ao_lon, aim_lat_deg=a_lat, aim_lon_deg=a_lon,
-            heading_deg=heading, dive_duration_s=t_dive, dr_error_east_m=e_e, dr_error_north_m=e_n))
+            heading_deg=heading, dive_duration_s=t_dive, dr_error_east_m=e_e, dr_error_north_m=e_n,
+            first_fix_water_vx_mps=vx, first_fix_water_vy_mps=vy, avg_speed_mps=speed[act],
+            true_speed_mps=np.hypot(speed[act] * np.sin(np.deg2rad(heading)) + e_e / t_dive,
+                                    speed[act] * np.cos(np.deg2rad(heading)) + e_n / t_dive)))
         # the dive (not after a mission's last surfacing)
         go = n_surf[act] > i + 1
         if not go.any():

@@ -14,12 +14,12 @@ import re
 import tomllib
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, get_args
 
 import numpy as np
 
 from pipeline.errors import ConfigError
-from pipeline.types import AimMethod, OnboardForm
+from pipeline.types import AimMethod, OnboardForm, SimFlightModel
 
 #: where scenario names resolve to files
 CATALOG_DIR = Path(__file__).resolve().parents[2] / "catalog" / "scenarios"
@@ -54,12 +54,37 @@ class GliderSettings:
     max_dive_s: float = 21600.0
     #: flight-model integration step (s)
     time_step_s: float = 20.0
+    #: the truth: "slocum" (hydrodynamic flight + firmware navigation, pipeline.sim.slocum) or
+    #: "kinematic" (the replay's sawtooth, one aim per dive, DR error drawn from UkfNoise)
+    flight_model: SimFlightModel = "slocum"
+    #: buoyancy pump displacement either side of neutral (cc); sets the hydrodynamic speed
+    pump_cc: float = 110.0
+    #: yo-to-yo standard deviation of the pitch (deg) and of the angle of attack (deg)
+    pitch_sd_deg: float = 3.0
+    aoa_sd_deg: float = 0.6
+    #: compass: constant bias (1-sigma across gliders), heading-dependent deviation (RMS over
+    #: headings) and white heading noise per sample (the paper's 1 deg RMS), deg
+    compass_bias_sd_deg: float = 2.0
+    compass_deviation_deg: float = 1.5
+    heading_noise_deg: float = 1.0
+    #: depth sensor noise per sample (m)
+    depth_noise_m: float = 0.05
+    #: time of a yo inflection, pumping without gliding (s)
+    inflection_s: float = 30.0
+    #: the .mi's when_wpt_dist: the waypoint is hit when the DR position comes this close (m)
+    arrival_radius_m: float = 10.0
 
     def validate(self, where: str) -> None:
         for k in ("speed_mps", "max_depth_m", "time_step_s", "max_dive_s"):
             if not getattr(self, k) > 0:
                 raise ConfigError(f"{where}: {k} must be > 0, got {getattr(self, k)!r}")
-        for k in ("gps_noise_m", "dr_noise_scale", "gps_acquire_s", "surface_time_s"):
+        if self.flight_model not in get_args(SimFlightModel):
+            raise ConfigError(f"{where}: flight_model must be one of {get_args(SimFlightModel)}, got {self.flight_model!r}")
+        for k in ("pump_cc", "arrival_radius_m"):
+            if not getattr(self, k) > 0:
+                raise ConfigError(f"{where}: {k} must be > 0, got {getattr(self, k)!r}")
+        for k in ("gps_noise_m", "dr_noise_scale", "gps_acquire_s", "surface_time_s", "pitch_sd_deg", "aoa_sd_deg",
+                  "compass_bias_sd_deg", "compass_deviation_deg", "heading_noise_deg", "depth_noise_m", "inflection_s"):
             if not getattr(self, k) >= 0:
                 raise ConfigError(f"{where}: {k} must be >= 0, got {getattr(self, k)!r}")
         if not 0 < self.pitch_deg < 90:

@@ -16,7 +16,7 @@ BASE = {
               "options": {"u_surface_mps": 0.15, "v_surface_mps": 0.05, "u_shear_per_s": -0.003,
                           "v_shear_per_s": 0.001}},
     "model_error": {"rms_mps": 0.0},
-    "glider": {"speed_mps": 0.75 / 3.6, "gps_noise_m": 0.0, "dr_noise_scale": 0.0, "gps_acquire_s": 0.0,
+    "glider": {"flight_model": "kinematic", "speed_mps": 0.75 / 3.6, "gps_noise_m": 0.0, "dr_noise_scale": 0.0, "gps_acquire_s": 0.0,
                "surface_time_s": 0.0},
     "gliders": [{"name": "tester", "missions": [{
         "start_utc": "2009-04-22T00:00:00Z", "start_lat_deg": 33.50, "start_lon_deg": -118.55, "segments": 5,
