@@ -49,6 +49,8 @@ CLIMB_TO_M = 3.0
 POSTFIX_S = 60.0
 #: a goal counts as passed when the DR range grows while it is within this (m)
 PASS_RANGE_M = 60.0
+#: the truth current is sampled this often and held in between (s): the glider moves ~30 m
+CURRENT_EVERY_S = 120.0
 
 
 def _ns(seconds) -> np.ndarray:
@@ -108,7 +110,10 @@ def fly_dives(st: _Dive, t0_ns, lat0, lon0, goal_x, goal_y, vcx, vcy, avg_speed,
     until every glider is back at the surface. Returns the true end positions and times."""
     s = st.s
     n = lat0.size
-    lat, lon, t = lat0.copy(), lon0.copy(), t0_ns.copy()
+    tx, ty, t = np.zeros(n), np.zeros(n), t0_ns.copy()   # true position, plane of the true dive start
+    ce, cn = np.zeros(n), np.zeros(n)
+    every = max(int(round(CURRENT_EVERY_S / dt)), 1)
+    step = 0
     _new_yo(st, np.arange(n), rng, hp)
     alpha_nom = hydro.angle_of_attack_rad(np.deg2rad(s["pitch_deg"]), hp)
     scale = s["dr_noise_scale"]
@@ -122,14 +127,17 @@ def fly_dives(st: _Dive, t0_ns, lat0, lon0, goal_x, goal_y, vcx, vcy, avg_speed,
         gliding = st.infl[k] <= 0
         u, w = hydro.steady_velocity_mps(st.pitch[k], st.alpha[k], st.z[k], st.climb[k], hp)
         u, w = np.where(gliding, u, 0.0), np.where(gliding, w, 0.0)
-        cur = truth.sample(t[k], lat[k], lon[k], st.z[k])
-        if not np.isfinite(cur.u_east_mps).all():
-            bad = sorted({names[j] for j in k[~np.isfinite(cur.u_east_mps)]})
-            raise ConfigError(f"simulator: missions {bad} left the truth ocean field; "
-                              "move their waypoints inside the ocean model's water")
+        if step % every == 0:
+            cur = truth.sample(t[k], *geo.offset(lat0[k], lon0[k], tx[k], ty[k]), st.z[k])
+            if not np.isfinite(cur.u_east_mps).all():
+                bad = sorted({names[j] for j in k[~np.isfinite(cur.u_east_mps)]})
+                raise ConfigError(f"simulator: missions {bad} left the truth ocean field; "
+                                  "move their waypoints inside the ocean model's water")
+            ce[k], cn[k] = cur.u_east_mps, cur.v_north_mps
+        step += 1
         hr = np.deg2rad(h_true)
-        lat[k], lon[k] = geo.offset(lat[k], lon[k], (u * np.sin(hr) + cur.u_east_mps) * dt,
-                                    (u * np.cos(hr) + cur.v_north_mps) * dt)
+        tx[k] += (u * np.sin(hr) + ce[k]) * dt
+        ty[k] += (u * np.cos(hr) + cn[k]) * dt
         dz = np.where(st.climb[k], -w, w) * dt
         st.z[k] = st.z[k] + dz
         zm = st.z[k] + noise[:, 1] * s["depth_noise_m"][k] * scale[k]
@@ -169,7 +177,7 @@ def fly_dives(st: _Dive, t0_ns, lat0, lon0, goal_x, goal_y, vcx, vcy, avg_speed,
         back = k[st.surfacing[k] & (st.z[k] <= 0.0)]
         st.z[back] = 0.0
         st.done[back] = True
-    return lat, lon, t
+    return (*geo.offset(lat0, lon0, tx, ty), t)
 
 
 def fly_slocum(runs, truth: OceanReader, model: OceanReader, seed: int, model_error_mps: float):
