@@ -433,6 +433,7 @@ TRUTH = Table(
         Col("dr_error_east_m", F64, "m", "dead-reckoning error of the next dive (true end - DR end; drawn by the kinematic truth), east"),
         Col("dr_error_north_m", F64, "m", "dead-reckoning error drawn for the next dive, north"),
         Col("true_speed_mps", F64, "m/s", "mean true horizontal through-water speed of the next dive"),
+        Col("heading_residual_rms_deg", F64, "deg", "RMS of measured - commanded heading (m_heading - c_heading) over the next dive (slocum truth; NaN otherwise)"),
         Col("synthetic", BOOL, "", "always true: simulator output"),
     ),
 )

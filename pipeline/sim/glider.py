@@ -197,7 +197,7 @@ def fly_missions(runs: list[Run], truth: OceanReader, model: OceanReader, seed: 
             wpt_lat_deg=w[:, 0], wpt_lon_deg=w[:, 1], aim_glider_lat_deg=ag_lat, aim_glider_lon_deg=ag_lon,
             aim_ocean_lat_deg=ao_lat, aim_ocean_lon_deg=ao_lon, aim_lat_deg=a_lat, aim_lon_deg=a_lon,
             heading_deg=heading, dive_duration_s=t_dive, dr_error_east_m=e_e, dr_error_north_m=e_n,
-            first_fix_water_vx_mps=vx, first_fix_water_vy_mps=vy, avg_speed_mps=speed[act],
+            heading_residual_rms_deg=np.full(act.size, np.nan), first_fix_water_vx_mps=vx, first_fix_water_vy_mps=vy, avg_speed_mps=speed[act],
             true_speed_mps=np.hypot(speed[act] * np.sin(np.deg2rad(heading)) + e_e / t_dive,
                                     speed[act] * np.cos(np.deg2rad(heading)) + e_n / t_dive)))
         # the dive (not after a mission's last surfacing)

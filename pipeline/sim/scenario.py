@@ -67,6 +67,9 @@ class GliderSettings:
     compass_bias_sd_deg: float = 2.0
     compass_deviation_deg: float = 1.5
     heading_noise_deg: float = 1.0
+    #: autopilot heading-control error m_heading - c_heading: AR(1), RMS (deg) and time constant (s)
+    steer_rms_deg: float = 10.0
+    steer_tau_s: float = 60.0
     #: depth sensor noise per sample (m)
     depth_noise_m: float = 0.05
     #: time of a yo inflection, pumping without gliding (s)
@@ -80,11 +83,11 @@ class GliderSettings:
                 raise ConfigError(f"{where}: {k} must be > 0, got {getattr(self, k)!r}")
         if self.flight_model not in get_args(SimFlightModel):
             raise ConfigError(f"{where}: flight_model must be one of {get_args(SimFlightModel)}, got {self.flight_model!r}")
-        for k in ("pump_cc", "arrival_radius_m"):
+        for k in ("pump_cc", "arrival_radius_m", "steer_tau_s"):
             if not getattr(self, k) > 0:
                 raise ConfigError(f"{where}: {k} must be > 0, got {getattr(self, k)!r}")
         for k in ("gps_noise_m", "dr_noise_scale", "gps_acquire_s", "surface_time_s", "pitch_sd_deg", "aoa_sd_deg",
-                  "compass_bias_sd_deg", "compass_deviation_deg", "heading_noise_deg", "depth_noise_m", "inflection_s"):
+                  "compass_bias_sd_deg", "compass_deviation_deg", "heading_noise_deg", "depth_noise_m", "inflection_s", "steer_rms_deg"):
             if not getattr(self, k) >= 0:
                 raise ConfigError(f"{where}: {k} must be >= 0, got {getattr(self, k)!r}")
         if not 0 < self.pitch_deg < 90:

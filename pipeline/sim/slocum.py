@@ -15,7 +15,11 @@ All missions of a batch advance together, vectorised over gliders; dives are ste
    every step from the dead-reckoned position for the goal (W; for an ocean-aiming glider the
    model's aim point A, correction off). The glider holds the *measured* heading at
    ``c_heading``: the true heading differs by the compass bias and its heading-dependent
-   deviation (fixed per glider) and the white heading noise (``heading_noise_deg``);
+   deviation (fixed per glider) and the white heading noise (``heading_noise_deg``, the paper's
+   1 deg RMS); the autopilot holds it only up to a control error, an AR(1) process of RMS
+   ``steer_rms_deg`` and time constant ``steer_tau_s`` (m_heading - c_heading under water is
+   10.8 deg RMS on comet-2016 and 12.3 deg on modena-2015), which the DR sees (it is in the
+   measured heading) and the controller corrects;
 4. it yos between ``CLIMB_TO_M`` and ``max_depth_m`` with a pitch drawn per yo (``pitch_sd_deg``)
    and the steady angle of attack plus a per-yo perturbation (``aoa_sd_deg``); each inflection
    takes ``inflection_s`` without gliding; the buoyancy, pitch and drag give u and w;
@@ -93,6 +97,8 @@ class _Dive:
         self.udr_sum, self.glide_s = np.zeros(n), np.zeros(n)
         self.u_sum = np.zeros(n)
         self.pitch = np.zeros(n)
+        self.steer = np.zeros(n)                          # heading control error (deg), AR(1)
+        self.res2_sum = np.zeros(n)                       # sum of (measured - commanded heading)^2 dt
         self.alpha = np.zeros(n)
 
 
@@ -115,15 +121,20 @@ def fly_dives(st: _Dive, t0_ns, lat0, lon0, goal_x, goal_y, vcx, vcy, avg_speed,
     every = max(int(round(CURRENT_EVERY_S / dt)), 1)
     step = 0
     _new_yo(st, np.arange(n), rng, hp)
+    st.steer[:] = rng.standard_normal(n) * s["steer_rms_deg"]
+    phi = np.exp(-dt / s["steer_tau_s"])
     alpha_nom = hydro.angle_of_attack_rad(np.deg2rad(s["pitch_deg"]), hp)
     scale = s["dr_noise_scale"]
     while not st.done.all():
         k = np.nonzero(~st.done)[0]
         c = commanded_heading_deg(st.dx[k], st.dy[k], goal_x[k], goal_y[k], vcx[k], vcy[k], avg_speed[k], corr[k])
-        noise = rng.standard_normal((k.size, 2))
-        # the controller holds the measured heading at c: true = c - compass error - noise
-        h_meas = c + noise[:, 0] * s["heading_noise_deg"][k] * scale[k]
-        h_true = h_meas - scale[k] * compass_error_deg(coef[k], c)
+        noise = rng.standard_normal((k.size, 3))
+        # the autopilot holds the measured heading at c up to its control error (AR(1)); the
+        # true heading is the measured one less the compass error and the compass noise
+        st.steer[k] = phi[k] * st.steer[k] + np.sqrt(1 - phi[k] ** 2) * s["steer_rms_deg"][k] * noise[:, 2]
+        h_meas = c + st.steer[k]
+        h_true = h_meas - scale[k] * compass_error_deg(coef[k], c) - noise[:, 0] * s["heading_noise_deg"][k] * scale[k]
+        st.res2_sum[k] += st.steer[k] ** 2 * dt
         gliding = st.infl[k] <= 0
         u, w = hydro.steady_velocity_mps(st.pitch[k], st.alpha[k], st.z[k], st.climb[k], hp)
         u, w = np.where(gliding, u, 0.0), np.where(gliding, w, 0.0)
@@ -187,7 +198,8 @@ def fly_slocum(runs, truth: OceanReader, model: OceanReader, seed: int, model_er
     n = len(runs)
     keys = ("speed_mps", "pitch_deg", "max_depth_m", "gps_acquire_s", "surface_time_s", "gps_noise_m",
             "dr_noise_scale", "max_dive_s", "pitch_sd_deg", "aoa_sd_deg", "heading_noise_deg", "depth_noise_m",
-            "inflection_s", "arrival_radius_m", "compass_bias_sd_deg", "compass_deviation_deg", "pump_cc")
+            "inflection_s", "arrival_radius_m", "compass_bias_sd_deg", "compass_deviation_deg", "pump_cc",
+            "steer_rms_deg", "steer_tau_s")
     s = {key: _col(runs, key).astype(float) for key in keys}
     hp_pump = float(np.median(s["pump_cc"])) * 1e-6
     if not np.allclose(s["pump_cc"], hp_pump * 1e6):
@@ -271,6 +283,7 @@ def fly_slocum(runs, truth: OceanReader, model: OceanReader, seed: int, model_er
             wpt_lat_deg=w[:, 0], wpt_lon_deg=w[:, 1], aim_glider_lat_deg=ag_lat, aim_glider_lon_deg=ag_lon,
             aim_ocean_lat_deg=ao_lat, aim_ocean_lon_deg=ao_lon, aim_lat_deg=a_lat, aim_lon_deg=a_lon,
             heading_deg=heading, dive_duration_s=np.full(m, np.nan), true_speed_mps=np.full(m, np.nan),
+            heading_residual_rms_deg=np.full(m, np.nan),
             dr_error_east_m=np.full(m, np.nan), dr_error_north_m=np.full(m, np.nan))
         rows.append(row)
         go = n_surf[act] > i + 1
@@ -294,4 +307,5 @@ def fly_slocum(runs, truth: OceanReader, model: OceanReader, seed: int, model_er
         ee, en = geo.enu(dr_lat[k], dr_lon[k], end_lat, end_lon)
         row["dive_duration_s"][go], row["true_speed_mps"][go] = st.t_uw, st.u_sum / np.maximum(st.t_uw, 1e-9)
         row["dr_error_east_m"][go], row["dr_error_north_m"][go] = ee, en
+        row["heading_residual_rms_deg"][go] = np.sqrt(st.res2_sum / np.maximum(st.t_uw, 1e-9))
     return _table(runs, rows, model_error_mps)

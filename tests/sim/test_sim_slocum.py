@@ -56,8 +56,9 @@ def test_perfect_sensors_in_still_water_arrive_within_the_radius(make_scenario):
     seg = df[df.surfacing_id > 0]
     assert (seg.because == "waypoint").all()
     assert seg.surfacing_error_m.max() < 10.0 + 0.25 * 20.0 + 1.0
-    # the DR starts from the fix L as printed (DDMM.MMM: up to 0.93 m per axis from the truth)
-    np.testing.assert_allclose(np.hypot(seg.dr_error_east_m.dropna(), seg.dr_error_north_m.dropna()), 0.0, atol=2.7)
+    # the DR starts from the fix L as printed (DDMM.MMM: up to 1.2 m from the truth) and adds the
+    # "current" that this rounding made of the previous dive (up to 1.2 m + 1.2 m again)
+    np.testing.assert_allclose(np.hypot(seg.dr_error_east_m.dropna(), seg.dr_error_north_m.dropna()), 0.0, atol=3.7)
 
 
 def test_current_update_is_the_true_current_with_perfect_sensors(make_scenario):
