@@ -19,6 +19,11 @@ def register(sub) -> None:
     p.add_argument("--model-error", type=float_list, default=[0.0, 0.05, 0.1, 0.2, 0.3], metavar="E1,E2,...",
                    help="model-error RMS levels per component, m/s (default 0,0.05,0.1,0.2,0.3)")
     p.add_argument("--seed", type=int, default=None, metavar="N", help="noise seed (default: the scenario's seed)")
+    p.add_argument("--seeds", type=int, default=1, metavar="N",
+                   help="fly every level with N seeds (SEED .. SEED+N-1) for confidence intervals (default 1)")
+    p.add_argument("--real", type=Path, action="append", default=[], metavar="DEPLOYMENT_DIR",
+                   help="an ingested real deployment (its segments.parquet) whose navigation statistics are "
+                        "written beside the twins' (repeatable)")
     p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output directory")
     p.set_defaults(func=_run)
 
@@ -28,9 +33,19 @@ def _run(args: argparse.Namespace) -> int:
 
     if not args.model_error:
         raise ConfigError("twin: --model-error needs at least one level")
+    from pipeline.io import read_table
+
     sc = load_scenario(args.scenario)
-    res = twin(sc, args.model_error, args.out, sc.seed if args.seed is None else args.seed)
-    cols = ["model_error_mps", "aim_method", "n_segments", "median_m", "mean_m", "p90_m", "median_m_per_km"]
+    real = {}
+    for d in args.real:
+        path = Path(d) / "segments.parquet"
+        if not path.is_file():
+            raise ConfigError(f"twin: --real {d}: no segments.parquet there (give an ingested deployment directory)")
+        real[Path(d).name] = read_table(path)
+    res = twin(sc, args.model_error, args.out, sc.seed if args.seed is None else args.seed, n_seeds=args.seeds,
+               real=real)
+    cols = ["model_error_mps", "aim_method", "n_segments", "n_seeds", "median_m", "median_ci_low_m",
+            "median_ci_high_m", "p90_m", "median_m_per_km"]
     print(res.summary[cols].to_string(index=False, float_format=lambda v: f"{v:.3f}"))
     for path in res.paths:
         print(path)

@@ -222,16 +222,17 @@ def fly_missions(runs: list[Run], truth: OceanReader, model: OceanReader, seed: 
         dive_s[k] = t_dive[go]
         prev_w[k] = w[go]
         prev_len[k] = geo.inverse(l_lat[go], l_lon[go], w[go, 0], w[go, 1])[0]
-    return _table(runs, rows, model_error_mps)
+    return _table(runs, rows, model_error_mps, seed)
 
 
-def _table(runs: list[Run], rows: list[dict[str, np.ndarray]], model_error_mps: float) -> pd.DataFrame:
+def _table(runs: list[Run], rows: list[dict[str, np.ndarray]], model_error_mps: float, seed: int) -> pd.DataFrame:
     df = pd.DataFrame({k: np.concatenate([r[k] for r in rows]) for k in rows[0]})
     idx = df.pop("run").to_numpy()
     df.insert(0, "glider", np.array([r.glider for r in runs], dtype=object)[idx])
     df.insert(1, "mission", np.array([r.mission_id for r in runs], dtype=object)[idx])
     df.insert(2, "aim_method", np.array([r.aim for r in runs], dtype=object)[idx])
     df.insert(3, "model_error_mps", float(model_error_mps))
+    df.insert(4, "seed", np.int64(seed))
     df["surfacing_id"] = df["surfacing_id"].astype(np.int32)
     for c in ("arrive_time_utc", "fix_time_utc", "dive_time_utc"):
         df[c] = pd.to_datetime(df[c], utc=True)

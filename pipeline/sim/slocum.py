@@ -308,4 +308,4 @@ def fly_slocum(runs, truth: OceanReader, model: OceanReader, seed: int, model_er
         row["dive_duration_s"][go], row["true_speed_mps"][go] = st.t_uw, st.u_sum / np.maximum(st.t_uw, 1e-9)
         row["dr_error_east_m"][go], row["dr_error_north_m"][go] = ee, en
         row["heading_residual_rms_deg"][go] = np.sqrt(st.res2_sum / np.maximum(st.t_uw, 1e-9))
-    return _table(runs, rows, model_error_mps)
+    return _table(runs, rows, model_error_mps, seed)

@@ -37,7 +37,7 @@ def test_twin_summary_files_and_figures(sheared, tmp_path):
     # the error field makes the ocean twin worse, and leaves the on-board twin's model-free aim alone
     assert row.median_m > perfect.loc["ocean", "median_m"]
     d = tmp_path / sheared.name / "twin"
-    assert pd.read_csv(d / "summary.csv").shape == (4, 11)
+    assert pd.read_csv(d / "summary.csv").shape == (4, 14)
     assert "| 0.100 | ocean |" in (d / "summary.md").read_text()
     assert (d / "twin.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert len(read_table(d / "surfacings.parquet")) == 4 * 6
@@ -90,3 +90,21 @@ def test_cli_simulate_and_twin_write_their_files(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "twin.png" in out and out.count("ocean") >= 2
     assert (tmp_path / "cli_tiny" / "twin" / "summary.csv").is_file()
+
+
+def test_twin_over_seeds_gives_confidence_intervals_and_realism(make_scenario, tmp_path):
+    sc = make_scenario(glider={"flight_model": "slocum", "gps_noise_m": 3.0},
+                       model_error={"rms_mps": 0.0, "length_scale_km": 10.0, "time_scale_h": 12.0})
+    res = twin(sc, [0.0, 0.05], tmp_path, seed=1, n_seeds=3)
+    s = res.summary
+    assert (s.n_seeds == 3).all() and (s.n_segments == 15).all()
+    assert sorted(res.surfacings.seed.unique()) == [1, 2, 3]
+    for r in s.itertuples():
+        g = res.surfacings[(res.surfacings.surfacing_id > 0) & (res.surfacings.model_error_mps == r.model_error_mps)
+                           & (res.surfacings.aim_method == r.aim_method)]
+        m = g.groupby("seed").surfacing_error_m.median()
+        assert r.median_ci_low_m < m.mean() < r.median_ci_high_m
+    d = tmp_path / sc.name / "twin"
+    nav = pd.read_csv(d / "realism.csv")
+    assert len(nav) == 4 and (nav.n_dives == 15).all()
+    assert "Navigation statistics beside real deployments" in (d / "summary.md").read_text()
