@@ -448,6 +448,7 @@ TWIN = Table(
         Col("aim_method", STR, "", "glider (on-board aiming) | ocean (ocean-model aiming)"),
         Col("n_segments", I32, "", "segments scored (all seeds)"),
         Col("n_seeds", I32, "", "seeds flown"),
+        Col("measured_error_mps", F64, "m/s", "RMS per component of truth - model measured over the region (pipeline.sim.fields.measured_error_mps)"),
         Col("median_m", F64, "m", "median surfacing error |true arrival - W| (all seeds pooled)"),
         Col("median_ci_low_m", F64, "m", "95 % confidence interval of the median over seeds (t interval of the per-seed medians), low; NaN with one seed"),
         Col("median_ci_high_m", F64, "m", "95 % confidence interval of the median over seeds, high"),

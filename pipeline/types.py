@@ -13,6 +13,10 @@ AimMethod = Literal["glider", "ocean"]
 #: :mod:`pipeline.sim.slocum`) or ``kinematic`` (the replay's own sawtooth and one aim per dive).
 SimFlightModel = Literal["slocum", "kinematic"]
 
+#: How the simulator's truth differs from its model: ``added`` (model + a correlated random
+#: current) or ``lagged`` (the model's circulation at a later time: a different field).
+ModelErrorKind = Literal["added", "lagged"]
+
 #: Shapes of ocean-model products a reader understands.
 OceanKind = Literal["roms", "depth_level", "cf"]
 

@@ -3,6 +3,7 @@ native ROMS files) and the truth the virtual gliders fly through (model + model-
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from dataclasses import fields as dc_fields
 from pathlib import Path
 
@@ -68,11 +69,63 @@ def error_field(scenario: Scenario) -> AnalyticField:
                                origin_lon_deg=lon0)
 
 
+@dataclass
+class LaggedField(AnalyticField):
+    """``base`` as it is ``lag_s`` seconds later: the same circulation, eddies drifted on, the
+    tide in another phase (a truth the model does not contain as an additive term)."""
+
+    base: AnalyticField | None = None
+    lag_s: float = 0.0
+
+    def velocity(self, t_s, lat, lon, depth):
+        shift = (self.epoch - self.base.epoch) / np.timedelta64(1, "s")
+        return self.base.velocity(np.asarray(t_s, float) + shift + self.lag_s, lat, lon, depth)
+
+
+#: lags tried for a ``lagged`` truth (s): every 3 h up to 30 days
+_LAGS_S = np.arange(0.0, 30 * 86400.0 + 1, 3 * 3600.0)
+
+
+def measured_error_mps(scenario: Scenario, truth: AnalyticField, model: AnalyticField) -> float:
+    """RMS per component of truth - model, measured on a 12 x 12 grid of the scenario's region,
+    at 0, 1/2 and all of the gliders' dive depth, every 6 h over the first 8 days of its missions."""
+    lat = np.linspace(*scenario.lat_range_deg, 12)
+    lon = np.linspace(*scenario.lon_range_deg, 12)
+    depth = max(m for g in scenario.gliders for m in [g.settings.max_depth_m])
+    times = _epoch(scenario) + (np.arange(32) * 6 * 3600 * 10**9).astype("timedelta64[ns]")
+    t, la, lo, z = np.meshgrid(times, lat, lon, [0.0, 0.5 * depth, depth], indexing="ij")
+    a, b = truth.sample(t, la, lo, z), model.sample(t, la, lo, z)
+    du, dv = a.u_east_mps - b.u_east_mps, a.v_north_mps - b.v_north_mps
+    return float(np.sqrt(0.5 * np.nanmean(du**2 + dv**2)))
+
+
+def _lagged(scenario: Scenario, model: AnalyticField) -> AnalyticField:
+    """The shortest lag (to 10 min: every 3 h, then every 10 min in the bracket) whose measured
+    error reaches the scenario's RMS."""
+    target = scenario.model_error.rms_mps
+
+    def at(lag):
+        return LaggedField(name=f"{scenario.name}-truth", epoch=model.epoch, base=model, lag_s=float(lag))
+
+    for lag in _LAGS_S:
+        f = at(lag)
+        if measured_error_mps(scenario, f, model) >= target:
+            for fine in np.arange(max(lag - 3 * 3600.0, 0.0), lag + 1.0, 600.0):
+                f = at(fine)
+                if measured_error_mps(scenario, f, model) >= target:
+                    return f
+    raise ConfigError(f"{scenario.source} [model_error]: a lagged truth reaches at most "
+                      f"{measured_error_mps(scenario, f, model):.3f} m/s RMS within 30 days, not {target} m/s")
+
+
 def truth_field(scenario: Scenario, model: AnalyticField | None = None) -> AnalyticField:
-    """Truth = model + model error (the model itself when the error RMS is 0)."""
+    """Truth = model + model error (``added``) or the model's circulation later (``lagged``);
+    the model itself when the error RMS is 0."""
     model = model_field(scenario) if model is None else model
     if scenario.model_error.rms_mps == 0:
         return model
+    if scenario.model_error.kind == "lagged":
+        return _lagged(scenario, model)
     return zoo.SumField(name=f"{scenario.name}-truth", epoch=model.epoch, fields=(model, error_field(scenario)))
 
 

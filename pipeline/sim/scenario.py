@@ -19,7 +19,7 @@ from typing import Any, get_args
 import numpy as np
 
 from pipeline.errors import ConfigError
-from pipeline.types import AimMethod, OnboardForm, SimFlightModel
+from pipeline.types import AimMethod, ModelErrorKind, OnboardForm, SimFlightModel
 
 #: where scenario names resolve to files
 CATALOG_DIR = Path(__file__).resolve().parents[2] / "catalog" / "scenarios"
@@ -141,6 +141,10 @@ class ModelErrorSpec:
     time_scale_h: float = 24.0
     #: random Fourier modes of the field (more: closer to Gaussian, slower)
     n_modes: int = 64
+    #: "added": truth = model + the correlated random current above; "lagged": truth = the model's
+    #: own circulation ``lag`` later (eddies drifted on, tide in another phase), the lag chosen as
+    #: the shortest whose measured RMS of truth - model reaches rms_mps (pipeline.sim.fields)
+    kind: ModelErrorKind = "added"
 
 
 @dataclass(frozen=True)
@@ -269,10 +273,13 @@ def parse_scenario(data: dict, source: str = "<dict>") -> Scenario:
         length_scale_km=_take(e, "length_scale_km", float, f"{where} [model_error]", 20.0),
         time_scale_h=_take(e, "time_scale_h", float, f"{where} [model_error]", 24.0),
         n_modes=_take(e, "n_modes", int, f"{where} [model_error]", 64),
+        kind=_take(e, "kind", str, f"{where} [model_error]", "added"),
     )
     _no_extra(e, f"{where} [model_error]")
     if err.rms_mps < 0 or err.length_scale_km <= 0 or err.time_scale_h <= 0 or err.n_modes < 1:
         raise ConfigError(f"{where} [model_error]: rms_mps >= 0, positive scales and n_modes >= 1 needed, got {err!r}")
+    if err.kind not in get_args(ModelErrorKind):
+        raise ConfigError(f"{where} [model_error]: kind must be one of {get_args(ModelErrorKind)}, got {err.kind!r}")
     defaults = _settings(_take(d, "glider", dict, where, {}), GliderSettings(), f"{where} [glider]")
     gliders = []
     for gi, g in enumerate(_take(d, "gliders", list, where)):

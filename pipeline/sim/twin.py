@@ -45,8 +45,9 @@ class TwinResult:
     paths: list[Path]
 
 
-def summarise(surfacings: pd.DataFrame, scenario: str) -> pd.DataFrame:
-    """The :data:`TWIN` summary of truth rows (segments only: surfacing_id > 0)."""
+def summarise(surfacings: pd.DataFrame, scenario: str, measured: dict[float, float] | None = None) -> pd.DataFrame:
+    """The :data:`TWIN` summary of truth rows (segments only: surfacing_id > 0); ``measured``:
+    the measured model error (m/s) per level."""
     from scipy import stats
 
     seg = surfacings[surfacings["surfacing_id"] > 0]
@@ -59,7 +60,7 @@ def summarise(surfacings: pd.DataFrame, scenario: str) -> pd.DataFrame:
         half = (stats.t.ppf(0.975, k - 1) * medians.std(ddof=1) / np.sqrt(k)) if k > 1 else np.nan
         rows.append({
             "scenario": scenario, "model_error_mps": float(err), "aim_method": aim, "n_segments": len(g),
-            "n_seeds": k, "median_m": float(np.median(e)), "median_ci_low_m": float(medians.mean() - half),
+            "n_seeds": k, "measured_error_mps": (measured or {}).get(float(err), float("nan")), "median_m": float(np.median(e)), "median_ci_low_m": float(medians.mean() - half),
             "median_ci_high_m": float(medians.mean() + half), "mean_m": float(np.mean(e)),
             "p90_m": float(np.percentile(e, 90)),
             "median_m_per_km": float(np.median(per_km)), "mean_m_per_km": float(np.mean(per_km)),
@@ -71,10 +72,10 @@ def summarise(surfacings: pd.DataFrame, scenario: str) -> pd.DataFrame:
 
 
 def _markdown(summary: pd.DataFrame) -> str:
-    head = ("| model error (m/s) | aiming | segments | seeds | median (m) | median 95 % CI over seeds (m) | mean (m) | "
-            "p90 (m) | median (m/km) | mean (m/km) | p90 (m/km) |\n|---|---|---|---|---|---|---|---|---|---|---|\n")
+    head = ("| model error (m/s) | measured (m/s) | aiming | segments | seeds | median (m) | median 95 % CI over seeds (m) | mean (m) | "
+            "p90 (m) | median (m/km) | mean (m/km) | p90 (m/km) |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n")
     body = "".join(
-        f"| {r.model_error_mps:.3f} | {r.aim_method} | {r.n_segments} | {r.n_seeds} | {r.median_m:.0f} | "
+        f"| {r.model_error_mps:.3f} | {r.measured_error_mps:.3f} | {r.aim_method} | {r.n_segments} | {r.n_seeds} | {r.median_m:.0f} | "
         f"{r.median_ci_low_m:.0f} - {r.median_ci_high_m:.0f} | {r.mean_m:.0f} | "
         f"{r.p90_m:.0f} | {r.median_m_per_km:.0f} | {r.mean_m_per_km:.0f} | {r.p90_m_per_km:.0f} |\n"
         for r in summary.itertuples())
@@ -147,15 +148,17 @@ def twin(scenario: Scenario, model_errors_mps: Sequence[float], out_dir: Path, s
         raise ConfigError(f"twin: n_seeds must be >= 1, got {n_seeds!r}")
     model = fields.model_field(scenario)
     frames = []
+    measured = {}
     for e in levels:
         sc = scenario.with_model_error(e)
         runs = runs_of(sc, "glider") + runs_of(sc, "ocean")
         truth = fields.truth_field(sc, model)
+        measured[e] = fields.measured_error_mps(sc, truth, model)
         for s in range(seed, seed + n_seeds):
             frames.append(fly_missions(runs, truth, model, s, noise, model_error_mps=e))
         log.info("twin %s: model error %.3f m/s flown (%d seeds)", scenario.name, e, n_seeds)
     surf = pd.concat(frames, ignore_index=True)
-    summary = summarise(surf, scenario.name)
+    summary = summarise(surf, scenario.name, measured)
     nav = [realism.segment_statistics(segs, name) for name, segs in (real or {}).items()]
     nav += [realism.truth_statistics(g, f"twin {aim}, model error {e:.3f} m/s")
             for (e, aim), g in surf.groupby(["model_error_mps", "aim_method"], sort=True)]

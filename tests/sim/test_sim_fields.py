@@ -42,3 +42,23 @@ def test_hindcast_files_are_whole_days_that_join():
     assert [str(f[0])[:13] for f in files] == ["2009-04-22T00", "2009-04-23T00", "2009-04-24T00"]
     assert all(f.size == 25 for f in files)
     assert all(a[-1] == b[0] for a, b in zip(files[:-1], files[1:]))
+
+
+def test_lagged_truth_is_a_different_field_with_a_measured_error(make_scenario):
+    import dataclasses
+
+    from pipeline.sim import fields as f
+
+    sc = make_scenario(ocean={"field": "tidal", "options": {"semi_major_mps": 0.1, "semi_minor_mps": 0.02}},
+                       model_error={"rms_mps": 0.03, "kind": "lagged"})
+    model = f.model_field(sc)
+    truth = f.truth_field(sc, model)
+    assert isinstance(truth, f.LaggedField) and 0 < truth.lag_s < 6 * 3600
+    # the error is measured, not injected: at least the requested RMS, at the shortest 10-min lag
+    e = f.measured_error_mps(sc, truth, model)
+    assert 0.03 <= e < 0.04
+    shorter = dataclasses.replace(truth, lag_s=truth.lag_s - 600.0)
+    assert f.measured_error_mps(sc, shorter, model) < 0.03
+    # a tide alone never differs by more than its range: the scenario says how far it gets
+    with pytest.raises(ConfigError, match="lagged truth reaches at most"):
+        f.truth_field(sc.with_model_error(0.5), model)

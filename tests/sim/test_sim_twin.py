@@ -37,8 +37,10 @@ def test_twin_summary_files_and_figures(sheared, tmp_path):
     # the error field makes the ocean twin worse, and leaves the on-board twin's model-free aim alone
     assert row.median_m > perfect.loc["ocean", "median_m"]
     d = tmp_path / sheared.name / "twin"
-    assert pd.read_csv(d / "summary.csv").shape == (4, 14)
-    assert "| 0.100 | ocean |" in (d / "summary.md").read_text()
+    assert pd.read_csv(d / "summary.csv").shape == (4, 15)
+    # the measured error of the injected 0.1 m/s field, over the region: near, not equal to, 0.1
+    assert 0.05 < row.measured_error_mps < 0.15 and perfect.loc["ocean", "measured_error_mps"] == 0.0
+    assert f"| 0.100 | {row.measured_error_mps:.3f} | ocean |" in (d / "summary.md").read_text()
     assert (d / "twin.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert len(read_table(d / "surfacings.parquet")) == 4 * 6
 
