@@ -6,8 +6,11 @@ from typing import Literal, get_args
 #: or the exact constant-current solution of |W - L - v_c T| = U T.
 OnboardForm = Literal["firmware", "exact"]
 
-#: Which aiming algorithm a virtual glider (simulator) or a replay column uses.
-AimMethod = Literal["glider", "ocean"]
+#: Which aiming algorithm a virtual glider (simulator) or a replay column uses: the firmware's
+#: (``glider``), the ocean model's (``ocean``), the exact constant-current aim with the current
+#: in force (``persistence``) or with the true depth-mean current at the dive (``oracle``; the
+#: simulator's truth glider only).
+AimMethod = Literal["glider", "ocean", "persistence", "oracle"]
 
 #: The simulator's truth flight: ``slocum`` (hydrodynamic flight navigated by the firmware,
 #: :mod:`pipeline.sim.slocum`) or ``kinematic`` (the replay's own sawtooth and one aim per dive).

@@ -124,6 +124,10 @@ def fly_missions(runs: list[Run], truth: OceanReader, model: OceanReader, seed: 
             parts.append(fly_missions([r for r, s in zip(runs, slocum) if not s], truth, model, seed, noise,
                                       model_error_mps=model_error_mps))
         return pd.concat(parts, ignore_index=True)
+    other = sorted({r.aim for r in runs} - {"glider", "ocean"})
+    if other:
+        raise ConfigError(f"simulator: aim {other} needs flight_model = 'slocum' (the kinematic truth aims "
+                          "'glider' or 'ocean')")
     n = len(runs)
     speed, pitch, depth = _col(runs, "speed_mps"), _col(runs, "pitch_deg"), _col(runs, "max_depth_m")
     acquire, stay = _col(runs, "gps_acquire_s"), _col(runs, "surface_time_s")

@@ -34,7 +34,7 @@ def truth_statistics(truth: pd.DataFrame, source: str) -> dict:
     """The statistics of a simulator truth table (:data:`pipeline.schema.TRUTH` rows)."""
     keys = [k for k in ("seed", "model_error_mps", "mission", "aim_method") if k in truth]
     df = truth.sort_values([*keys, "surfacing_id"], kind="stable")
-    nxt = df.groupby(keys)  # the arrival row after each dive
+    nxt = df.groupby(keys, dropna=False)  # the arrival row after each dive
     dr_lat, dr_lon = nxt["dr_lat_deg"].shift(-1), nxt["dr_lon_deg"].shift(-1)
     fix_lat, fix_lon = nxt["fix_lat_deg"].shift(-1), nxt["fix_lon_deg"].shift(-1)
     because = nxt["because"].shift(-1)

@@ -92,8 +92,10 @@ class GliderSettings:
                 raise ConfigError(f"{where}: {k} must be >= 0, got {getattr(self, k)!r}")
         if not 0 < self.pitch_deg < 90:
             raise ConfigError(f"{where}: pitch_deg must be in (0, 90), got {self.pitch_deg!r}")
-        if self.aim not in ("glider", "ocean"):
-            raise ConfigError(f"{where}: aim must be 'glider' or 'ocean', got {self.aim!r}")
+        if self.aim not in get_args(AimMethod):
+            raise ConfigError(f"{where}: aim must be one of {get_args(AimMethod)}, got {self.aim!r}")
+        if self.flight_model == "kinematic" and self.aim not in ("glider", "ocean"):
+            raise ConfigError(f"{where}: aim {self.aim!r} needs flight_model = 'slocum'")
         if self.onboard_form not in ("firmware", "exact"):
             raise ConfigError(f"{where}: onboard_form must be 'firmware' or 'exact', got {self.onboard_form!r}")
 

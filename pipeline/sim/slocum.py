@@ -12,8 +12,10 @@ All missions of a batch advance together, vectorised over gliders; dives are ste
 3. it dives at the end of ``surface_time_s`` with ``m_avg_speed`` = the mean dead-reckoned
    speed of the dive before (``speed_mps`` at the mission start). Under water the heading
    controller (:func:`pipeline.glider.steering.commanded_heading_deg`) recomputes ``c_heading``
-   every step from the dead-reckoned position for the goal (W; for an ocean-aiming glider the
-   model's aim point A, correction off). The glider holds the *measured* heading at
+   every step from the dead-reckoned position for the goal (W; for the ``ocean``, ``persistence``
+   and ``oracle`` methods their aim point A, correction off: the model's, the exact
+   constant-current aim with the current in force, with the true depth-mean current at the
+   dive). The glider holds the *measured* heading at
    ``c_heading``: the true heading differs by the compass bias and its heading-dependent
    deviation (fixed per glider) and the white heading noise (``heading_noise_deg``, the paper's
    1 deg RMS); the autopilot holds it only up to a control error, an AR(1) process of RMS
@@ -41,7 +43,7 @@ from pipeline import geo
 from pipeline.config import ReplayParams
 from pipeline.errors import ConfigError
 from pipeline.glider.onboard import aim_glider
-from pipeline.glider.solver import solve_aim
+from pipeline.glider.solver import constant_current_aim, solve_aim
 from pipeline.glider.steering import commanded_heading_deg
 from pipeline.ocean.base import OceanReader
 from pipeline.sim import hydro
@@ -191,6 +193,19 @@ def fly_dives(st: _Dive, t0_ns, lat0, lon0, goal_x, goal_y, vcx, vcy, avg_speed,
     return (*geo.offset(lat0, lon0, tx, ty), t)
 
 
+def _constant_current_of(act, runs, vx, vy, l_true, t_dive, truth: OceanReader, max_depth_m):
+    """The constant current each glider of ``act`` aims with: the current in force
+    (persistence, anything else) or the truth's mean over 0..max_depth at the true dive
+    position and time (oracle)."""
+    cx, cy = np.array(vx, float), np.array(vy, float)
+    orc = np.array([runs[j].aim == "oracle" for j in act])
+    if orc.any():
+        z = np.linspace(0.0, 1.0, 7)[None, :] * max_depth_m[orc][:, None]
+        smp = truth.sample(t_dive[orc][:, None], l_true[0][orc][:, None], l_true[1][orc][:, None], z)
+        cx[orc], cy[orc] = smp.u_east_mps.mean(axis=1), smp.v_north_mps.mean(axis=1)
+    return cx, cy
+
+
 def fly_slocum(runs, truth: OceanReader, model: OceanReader, seed: int, model_error_mps: float):
     """Fly ``runs`` with the truth glider; rows as :func:`pipeline.sim.glider.fly_missions`."""
     from pipeline.sim.glider import _col, _drift, _ms, _table  # the shared surface helpers
@@ -264,7 +279,15 @@ def fly_slocum(runs, truth: OceanReader, model: OceanReader, seed: int, model_er
                             tolerance_m=ReplayParams().tolerance_m, max_flights=ReplayParams().max_iterations,
                             max_dive_s=float(s["max_dive_s"][k].max()))
             ao_lat[oc], ao_lon[oc] = res.lat_deg, res.lon_deg
-        use_ocean = oc & np.isfinite(ao_lat)
+        # persistence / oracle: the exact constant-current aim with the current in force / the true
+        # depth-mean current at the dive position and time
+        cx, cy = _constant_current_of(act, runs, vx, vy, l_true, t_dive0, truth, s["max_depth_m"][act])
+        we, wn = geo.enu(l_lat, l_lon, w[:, 0], w[:, 1])
+        _, t_c, ok_c = constant_current_aim(we, wn, cx, cy, u_avg)
+        const = np.array([runs[j].aim in ("persistence", "oracle") for j in act]) & ok_c
+        ac_lat, ac_lon = geo.offset(l_lat, l_lon, we - cx * np.nan_to_num(t_c), wn - cy * np.nan_to_num(t_c))
+        ao_lat, ao_lon = np.where(const, ac_lat, ao_lat), np.where(const, ac_lon, ao_lon)
+        use_ocean = (oc | const) & np.isfinite(ao_lat)
         goal_lat, goal_lon = np.where(use_ocean, ao_lat, w[:, 0]), np.where(use_ocean, ao_lon, w[:, 1])
         steer_corr = corr & ~use_ocean
         a_lat, a_lon = np.where(use_ocean, ao_lat, ag_lat), np.where(use_ocean, ao_lon, ag_lon)

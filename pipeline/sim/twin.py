@@ -28,6 +28,7 @@ from pipeline.schema import TRUTH, TWIN
 from pipeline.sim import fields, realism
 from pipeline.sim.glider import fly_missions, runs_of
 from pipeline.sim.scenario import Scenario
+from pipeline.types import AimMethod
 
 log = get_logger(__name__)
 
@@ -89,7 +90,9 @@ def _figure(summary: pd.DataFrame, path: Path, title: str) -> Path:
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 2, figsize=(10, 4), constrained_layout=True)
-    styles = {"glider": ("tab:red", "on-board aiming"), "ocean": ("tab:blue", "ocean-model aiming")}
+    styles = {"glider": ("tab:red", "on-board aiming"), "ocean": ("tab:blue", "ocean-model aiming"),
+              "persistence": ("tab:orange", "persistence (exact, current in force)"),
+              "oracle": ("tab:green", "oracle (true depth-mean current at the dive)")}
     for aim, g in summary.groupby("aim_method"):
         color, label = styles[aim]
         x = g["model_error_mps"].to_numpy()
@@ -114,7 +117,8 @@ def _figure(summary: pd.DataFrame, path: Path, title: str) -> Path:
 
 
 def twin(scenario: Scenario, model_errors_mps: Sequence[float], out_dir: Path, seed: int,
-         *, noise: UkfNoise = UkfNoise(), n_seeds: int = 1, real: dict[str, pd.DataFrame] | None = None) -> TwinResult:
+         *, noise: UkfNoise = UkfNoise(), n_seeds: int = 1, real: dict[str, pd.DataFrame] | None = None,
+         methods: Sequence[AimMethod] = ("glider", "ocean")) -> TwinResult:
     """Run the twin experiment for each model-error level.
 
     Parameters
@@ -133,6 +137,9 @@ def twin(scenario: Scenario, model_errors_mps: Sequence[float], out_dir: Path, s
         Dead-reckoning noise model (kinematic truth only).
     n_seeds : int
         Number of seeds (>= 1).
+    methods : sequence of AimMethod
+        The aiming methods flown side by side (``persistence`` and ``oracle`` need the slocum
+        truth; every value of :data:`pipeline.types.AimMethod` with it).
     real : dict of str to DataFrame, optional
         Ingested SEGMENTS of real deployments, by name: their navigation statistics are written
         beside the twins' (``summary.md``, ``realism.csv``).
@@ -151,7 +158,7 @@ def twin(scenario: Scenario, model_errors_mps: Sequence[float], out_dir: Path, s
     measured = {}
     for e in levels:
         sc = scenario.with_model_error(e)
-        runs = runs_of(sc, "glider") + runs_of(sc, "ocean")
+        runs = [r for m in methods for r in runs_of(sc, m)]
         truth = fields.truth_field(sc, model)
         measured[e] = fields.measured_error_mps(sc, truth, model)
         for s in range(seed, seed + n_seeds):

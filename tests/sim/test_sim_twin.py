@@ -110,3 +110,19 @@ def test_twin_over_seeds_gives_confidence_intervals_and_realism(make_scenario, t
     nav = pd.read_csv(d / "realism.csv")
     assert len(nav) == 4 and (nav.n_dives == 15).all()
     assert "Navigation statistics beside real deployments" in (d / "summary.md").read_text()
+
+
+def test_every_simulator_method_in_one_twin(make_scenario, tmp_path):
+    # a uniform current, perfect sensors, no yo variation: the oracle aims with the true current
+    sc = make_scenario(ocean={"field": "uniform", "options": {"u_east_mps": 0.1, "v_north_mps": -0.05}},
+                       glider={"flight_model": "slocum", "pitch_sd_deg": 0.0, "aoa_sd_deg": 0.0})
+    res = twin(sc, [0.0], tmp_path, seed=1, methods=("glider", "ocean", "persistence", "oracle"))
+    med = res.summary.set_index("aim_method")["median_m"]
+    assert list(med.index) == ["glider", "ocean", "oracle", "persistence"]
+    # one fixed aim point per dive, even with the true current (oracle; persistence from the
+    # second dive on), misses: the glider surfaces when its DR reaches A, but inflections and the
+    # speed it believes stretch its time under water beyond the planned T, and the current acts
+    # over it. The firmware, correcting continuously with the current in its DR, hits.
+    assert med["glider"] < 20.0 < med["oracle"] and med["oracle"] <= med["persistence"] + 1.0
+    with pytest.raises(ConfigError, match="needs flight_model"):
+        twin(make_scenario(), [0.0], tmp_path, seed=1, methods=("oracle",))
