@@ -15,12 +15,12 @@ import re
 import tomllib
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, get_args
 
 import numpy as np
 
 from pipeline.errors import ConfigError
-from pipeline.types import AimMethod, OnboardForm
+from pipeline.types import AimMethod, ModelErrorKind, OnboardForm, SimFlightModel
 
 #: the built-in scenarios (package data, so an installed wheel has the demo): a bare name resolves here
 SCENARIOS_DIR = Path(__file__).resolve().parent / "scenarios"
@@ -55,18 +55,48 @@ class GliderSettings:
     max_dive_s: float = 21600.0
     #: flight-model integration step (s)
     time_step_s: float = 20.0
+    #: the truth: "slocum" (hydrodynamic flight + firmware navigation, pipeline.sim.slocum) or
+    #: "kinematic" (the replay's sawtooth, one aim per dive, DR error drawn from UkfNoise)
+    flight_model: SimFlightModel = "slocum"
+    #: buoyancy pump displacement either side of neutral (cc); sets the hydrodynamic speed
+    pump_cc: float = 110.0
+    #: yo-to-yo standard deviation of the pitch (deg) and of the angle of attack (deg)
+    pitch_sd_deg: float = 3.0
+    aoa_sd_deg: float = 0.6
+    #: compass: constant bias (1-sigma across gliders), heading-dependent deviation (RMS over
+    #: headings) and white heading noise per sample (the paper's 1 deg RMS), deg
+    compass_bias_sd_deg: float = 2.0
+    compass_deviation_deg: float = 1.5
+    heading_noise_deg: float = 1.0
+    #: autopilot heading-control error m_heading - c_heading: AR(1), RMS (deg) and time constant (s)
+    steer_rms_deg: float = 10.0
+    steer_tau_s: float = 60.0
+    #: depth sensor noise per sample (m)
+    depth_noise_m: float = 0.05
+    #: time of a yo inflection, pumping without gliding (s)
+    inflection_s: float = 30.0
+    #: the .mi's when_wpt_dist: the waypoint is hit when the DR position comes this close (m)
+    arrival_radius_m: float = 10.0
 
     def validate(self, where: str) -> None:
         for k in ("speed_mps", "max_depth_m", "time_step_s", "max_dive_s"):
             if not getattr(self, k) > 0:
                 raise ConfigError(f"{where}: {k} must be > 0, got {getattr(self, k)!r}")
-        for k in ("gps_noise_m", "dr_noise_scale", "gps_acquire_s", "surface_time_s"):
+        if self.flight_model not in get_args(SimFlightModel):
+            raise ConfigError(f"{where}: flight_model must be one of {get_args(SimFlightModel)}, got {self.flight_model!r}")
+        for k in ("pump_cc", "arrival_radius_m", "steer_tau_s"):
+            if not getattr(self, k) > 0:
+                raise ConfigError(f"{where}: {k} must be > 0, got {getattr(self, k)!r}")
+        for k in ("gps_noise_m", "dr_noise_scale", "gps_acquire_s", "surface_time_s", "pitch_sd_deg", "aoa_sd_deg",
+                  "compass_bias_sd_deg", "compass_deviation_deg", "heading_noise_deg", "depth_noise_m", "inflection_s", "steer_rms_deg"):
             if not getattr(self, k) >= 0:
                 raise ConfigError(f"{where}: {k} must be >= 0, got {getattr(self, k)!r}")
         if not 0 < self.pitch_deg < 90:
             raise ConfigError(f"{where}: pitch_deg must be in (0, 90), got {self.pitch_deg!r}")
-        if self.aim not in ("glider", "ocean"):
-            raise ConfigError(f"{where}: aim must be 'glider' or 'ocean', got {self.aim!r}")
+        if self.aim not in get_args(AimMethod):
+            raise ConfigError(f"{where}: aim must be one of {get_args(AimMethod)}, got {self.aim!r}")
+        if self.flight_model == "kinematic" and self.aim not in ("glider", "ocean"):
+            raise ConfigError(f"{where}: aim {self.aim!r} needs flight_model = 'slocum'")
         if self.onboard_form not in ("firmware", "exact"):
             raise ConfigError(f"{where}: onboard_form must be 'firmware' or 'exact', got {self.onboard_form!r}")
 
@@ -114,6 +144,10 @@ class ModelErrorSpec:
     time_scale_h: float = 24.0
     #: random Fourier modes of the field (more: closer to Gaussian, slower)
     n_modes: int = 64
+    #: "added": truth = model + the correlated random current above; "lagged": truth = the model's
+    #: own circulation ``lag`` later (eddies drifted on, tide in another phase), the lag chosen as
+    #: the shortest whose measured RMS of truth - model reaches rms_mps (pipeline.sim.fields)
+    kind: ModelErrorKind = "added"
 
 
 @dataclass(frozen=True)
@@ -242,10 +276,13 @@ def parse_scenario(data: dict, source: str = "<dict>") -> Scenario:
         length_scale_km=_take(e, "length_scale_km", float, f"{where} [model_error]", 20.0),
         time_scale_h=_take(e, "time_scale_h", float, f"{where} [model_error]", 24.0),
         n_modes=_take(e, "n_modes", int, f"{where} [model_error]", 64),
+        kind=_take(e, "kind", str, f"{where} [model_error]", "added"),
     )
     _no_extra(e, f"{where} [model_error]")
     if err.rms_mps < 0 or err.length_scale_km <= 0 or err.time_scale_h <= 0 or err.n_modes < 1:
         raise ConfigError(f"{where} [model_error]: rms_mps >= 0, positive scales and n_modes >= 1 needed, got {err!r}")
+    if err.kind not in get_args(ModelErrorKind):
+        raise ConfigError(f"{where} [model_error]: kind must be one of {get_args(ModelErrorKind)}, got {err.kind!r}")
     defaults = _settings(_take(d, "glider", dict, where, {}), GliderSettings(), f"{where} [glider]")
     gliders = []
     for gi, g in enumerate(_take(d, "gliders", list, where)):

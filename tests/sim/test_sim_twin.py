@@ -37,8 +37,10 @@ def test_twin_summary_files_and_figures(sheared, tmp_path):
     # the error field makes the ocean twin worse, and leaves the on-board twin's model-free aim alone
     assert row.median_m > perfect.loc["ocean", "median_m"]
     d = tmp_path / sheared.name / "twin"
-    assert pd.read_csv(d / "summary.csv").shape == (4, 11)
-    assert "| 0.100 | ocean |" in (d / "summary.md").read_text()
+    assert pd.read_csv(d / "summary.csv").shape == (4, 15)
+    # the measured error of the injected 0.1 m/s field, over the region: near, not equal to, 0.1
+    assert 0.05 < row.measured_error_mps < 0.15 and perfect.loc["ocean", "measured_error_mps"] == 0.0
+    assert f"| 0.100 | {row.measured_error_mps:.3f} | ocean |" in (d / "summary.md").read_text()
     assert (d / "twin.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert len(read_table(d / "surfacings.parquet")) == 4 * 6
 
@@ -90,3 +92,37 @@ def test_cli_simulate_and_twin_write_their_files(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "twin.png" in out and out.count("ocean") >= 2
     assert (tmp_path / "cli_tiny" / "twin" / "summary.csv").is_file()
+
+
+def test_twin_over_seeds_gives_confidence_intervals_and_realism(make_scenario, tmp_path):
+    sc = make_scenario(glider={"flight_model": "slocum", "gps_noise_m": 3.0},
+                       model_error={"rms_mps": 0.0, "length_scale_km": 10.0, "time_scale_h": 12.0})
+    res = twin(sc, [0.0, 0.05], tmp_path, seed=1, n_seeds=3)
+    s = res.summary
+    assert (s.n_seeds == 3).all() and (s.n_segments == 15).all()
+    assert sorted(res.surfacings.seed.unique()) == [1, 2, 3]
+    for r in s.itertuples():
+        g = res.surfacings[(res.surfacings.surfacing_id > 0) & (res.surfacings.model_error_mps == r.model_error_mps)
+                           & (res.surfacings.aim_method == r.aim_method)]
+        m = g.groupby("seed").surfacing_error_m.median()
+        assert r.median_ci_low_m < m.mean() < r.median_ci_high_m
+    d = tmp_path / sc.name / "twin"
+    nav = pd.read_csv(d / "realism.csv")
+    assert len(nav) == 4 and (nav.n_dives == 15).all()
+    assert "Navigation statistics beside real deployments" in (d / "summary.md").read_text()
+
+
+def test_every_simulator_method_in_one_twin(make_scenario, tmp_path):
+    # a uniform current, perfect sensors, no yo variation: the oracle aims with the true current
+    sc = make_scenario(ocean={"field": "uniform", "options": {"u_east_mps": 0.1, "v_north_mps": -0.05}},
+                       glider={"flight_model": "slocum", "pitch_sd_deg": 0.0, "aoa_sd_deg": 0.0})
+    res = twin(sc, [0.0], tmp_path, seed=1, methods=("glider", "ocean", "persistence", "oracle"))
+    med = res.summary.set_index("aim_method")["median_m"]
+    assert list(med.index) == ["glider", "ocean", "oracle", "persistence"]
+    # one fixed aim point per dive, even with the true current (oracle; persistence from the
+    # second dive on), misses: the glider surfaces when its DR reaches A, but inflections and the
+    # speed it believes stretch its time under water beyond the planned T, and the current acts
+    # over it. The firmware, correcting continuously with the current in its DR, hits.
+    assert med["glider"] < 20.0 < med["oracle"] and med["oracle"] <= med["persistence"] + 1.0
+    with pytest.raises(ConfigError, match="needs flight_model"):
+        twin(make_scenario(), [0.0], tmp_path, seed=1, methods=("oracle",))
