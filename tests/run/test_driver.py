@@ -8,6 +8,7 @@ One clean ``sync`` run (session fixture) is the reference; each test works on a 
 from __future__ import annotations
 
 import fcntl
+import hashlib
 import os
 import shutil
 import signal
@@ -179,16 +180,26 @@ def test_noop_and_touch_recompute_nothing(root):
     assert s.ok and ran(s) == {}, s.render()
 
 
+def _forecast_digests(root: Path) -> dict[str, str]:
+    """The content of each mission's forecasts file (the replay input that other missions change)."""
+    folder = root / "out" / "tiny" / "forecasts"
+    return {p.stem: hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(folder.glob("*.parquet"))}
+
+
 def test_content_change_recomputes_that_mission_only(root):
     files = mission_files(root)
     target = sorted(files)[1]
+    before = _forecast_digests(root)
     perturb_fix(next(p for p in sorted(files[target]) if p.suffix == ".log"))
     s = run([root / "desc.toml"], scheduler="sync")
     assert s.ok, s.render()
     r = ran(s)
-    assert r["ingest"] == [target] and r["replay"] == [target] and r["export"] == [target]
+    # another mission is replayed again only where its (fleet) forecasts changed: the changed
+    # mission's dives are observations of the other glider's later dives
+    moved = {m for m, d in _forecast_digests(root).items() if before.get(m) != d}
+    assert r["ingest"] == [target] and set(r["replay"]) == {target} | moved and set(r["export"]) == {target} | moved
     assert r["aggregate"] == [DEPLOYMENT] and r["report"] == [DEPLOYMENT]
-    assert all(set(ms) <= {target, DEPLOYMENT} for ms in r.values()), r
+    assert all(set(ms) <= {target, DEPLOYMENT} | moved for ms in r.values()), r
 
 
 def test_replay_parameter_recomputes_replay_and_later_only(root):
@@ -335,6 +346,7 @@ def test_mission_removed_from_the_archive_is_pruned(root):
     assert s.ok and ran(s) == {}, s.render()
     files = mission_files(root)
     target = sorted(files)[0]
+    before = _forecast_digests(root)
     for p in files[target]:
         p.unlink()
     s = run([root / "plain.toml"], scheduler="sync")
@@ -344,4 +356,6 @@ def test_mission_removed_from_the_archive_is_pruned(root):
     assert not (dep / "replay" / f"{target}.parquet").exists() and not (dep / "replays" / f"{target}.rrd").exists()
     assert not (dep / "segments" / f"{target}.parquet").exists()
     assert target not in set(pq.read_table(dep / "segments.parquet").column("mission").to_pylist())
-    assert ran(s)["aggregate"] == [DEPLOYMENT] and "replay" not in ran(s)
+    assert ran(s)["aggregate"] == [DEPLOYMENT]
+    moved = {m for m, d in _forecast_digests(root).items() if before.get(m) != d}
+    assert set(ran(s).get("replay", [])) == moved  # only where the fleet forecasts lost the mission's dives
