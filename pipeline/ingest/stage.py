@@ -315,15 +315,15 @@ def ingest(sources: Sequence[Path | str], deployment: str, out_dir: Path, cache_
         res.n_rejected_files += int((t[REJECTS.name]["kind"] == "file").sum())
         if m != UNASSIGNED:
             res.missions.append(m)
-    jobs = [(_relative(t[tab.name], root), layout.part(tab, m), tab.schema, root) for m, t in fresh.items()
-            for tab in INGEST_PARTS]
+    relative = {m: {tab.name: _relative(t[tab.name], root) for tab in INGEST_PARTS} for m, t in fresh.items()}
+    jobs = [(relative[m][tab.name], layout.part(tab, m), tab.schema, root) for m in fresh for tab in INGEST_PARTS]
     if mission_files or missions is None:  # a one-mission ingest without mission files keeps them
         jobs += [(_relative(_frame(WAYPOINTS, pd.concat(wpts, ignore_index=True) if wpts else []), root),
                   layout.table(WAYPOINTS), WAYPOINTS.schema, root),
                  (_relative(_frame(SETTINGS, pd.concat(sets, ignore_index=True) if sets else []), root),
                   layout.table(SETTINGS), SETTINGS.schema, root)]
     _write_all(jobs)
-    _aggregate(layout, {m: {k: _relative(df, root) for k, df in t.items()} for m, t in fresh.items()}, root)
+    _aggregate(layout, relative, root)
     _log_counts(res, fresh, sum(len(w) for w in wpts), sum(len(s) for s in sets))
     return res
 
