@@ -176,15 +176,6 @@ def published_current(surf: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
     return out[0], out[1]
 
 
-def last_current(s: Sensors) -> tuple[float, float]:
-    """The last m_water_vx / m_water_vy a mission's files logged (what the glider held at its end)."""
-    tx, vx, _ = valid(s, "m_water_vx")
-    ty, vy, _ = valid(s, "m_water_vy")
-    if not len(tx) or not len(ty):
-        return np.nan, np.nan
-    return float(vx[-1]), float(held(ty, vy, np.array([tx[-1] + SAME_RECORD_S]))[0])
-
-
 def setting_at(s: Sensors, name: str, t: np.ndarray) -> np.ndarray:
     """A sensor's value in force at each time (last update at or before it); NaN when not logged."""
     ts, vs, _ = valid(s, name)
@@ -206,5 +197,5 @@ def underwater(s: Sensors, t0: np.ndarray, t1: np.ndarray) -> tuple[np.ndarray, 
     return logged, np.where(logged, dived, False), secs
 
 
-__all__ = ["carry_forward", "current_in_force", "depth_series", "published_current", "held", "last_current", "setting_at", "stay_windows", "transitions",
+__all__ = ["carry_forward", "current_in_force", "depth_series", "published_current", "held", "setting_at", "stay_windows", "transitions",
            "underwater", "valid"]

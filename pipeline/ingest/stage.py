@@ -193,7 +193,8 @@ def _collect_logs(logs: list[Path], deployment: str, got: _Collected) -> None:
 
 
 def _mission_tables(mission: str, got: _Collected, series, deployment: str, rules: SurfacingRules,
-                    start_current: tuple[float, float] | None = None, files: list[str] = ()) -> dict[str, pd.DataFrame]:
+                    start_current: tuple[float, float] | None = None, files: list[str] = (),
+                    surfacings_only: bool = False) -> dict[str, pd.DataFrame]:
     """The four partition tables of one mission: binary and dialog surfacings merged, time-ordered
     and renumbered, surfacings without a current of their own given the latest earlier one
     (``start_current``: what the glider held at the end of its previous mission); sensors
@@ -232,6 +233,8 @@ def _mission_tables(mission: str, got: _Collected, series, deployment: str, rule
         keys = keys.astype({"_src": np.int64, "_key": np.int64}).drop_duplicates(["_src", "_key"])
         sensors = sensors.merge(keys, on=["_src", "_key"], how="left")
         sensors["surfacing_id"] = np.where(sensors["_key"] >= 0, sensors["_new"].fillna(-1), -1)
+    if surfacings_only:  # a previous mission read for the current its glider held at the end
+        return {SURFACINGS.name: s}
     seg = segments(s, series, rules) if len(s) > 1 else empty_frame(SEGMENTS)
     return {SURFACINGS.name: s, SEGMENTS.name: seg,
             REJECTS.name: _frame(REJECTS, got.rejects.get(mission, []), deployment=deployment),
@@ -306,7 +309,8 @@ def ingest(sources: Sequence[Path | str], deployment: str, out_dir: Path, cache_
     for m in todo:  # in mission order: each mission starts with what the previous one ended with
         before = built.get(previous.get(m, ""), {}).get(SURFACINGS.name)
         start = tuple(before[["water_vx_mps", "water_vy_mps"]].iloc[-1]) if before is not None and len(before) else None
-        built[m] = _mission_tables(m, got, read.series.get(m), deployment, rules, start, read.files)
+        built[m] = _mission_tables(m, got, read.series.get(m), deployment, rules, start, read.files,
+                                   surfacings_only=missions is not None and m not in missions)
     fresh = {m: t for m, t in built.items() if missions is None or m in missions}
     for m, t in fresh.items():
         res.n_surfacings += len(t[SURFACINGS.name])

@@ -123,7 +123,7 @@ def run_task(stage: str, dep: Deployment, mission: str, sources: tuple[Path, ...
 
 def inputs(stage: str, dep: Deployment, mission: str | None, sources: tuple[Path, ...] = ()) -> list[Path]:
     """Files whose contents decide the stage's outputs."""
-    d, lay = dep.deployment_dir, dep.layout
+    lay = dep.layout
     if stage == "simulate":
         return [dep.simulate.scenario_path]
     if stage == "ingest":

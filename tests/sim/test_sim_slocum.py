@@ -8,7 +8,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pipeline import geo
 from pipeline.sim import fields, hydro
 from pipeline.sim.glider import fly_missions, runs_of
 
