@@ -7,9 +7,12 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parents[1]
 DATA = (ROOT / ".." / "shared" / "data" / "slocum" / "gutils_mod" / "real").resolve()
 DEPLOYMENT = DATA / "binary" / "modena-20160909T1758"
+RUNS = 7
 
 
 def baseline_read(files: list[Path], cache_dirs: list[Path]) -> float:
@@ -46,13 +49,19 @@ def main() -> None:
     baseline_read(files[:4], dirs)  # warm imports and the page cache for both
     with tempfile.TemporaryDirectory() as tmp:
         ours(Path(tmp) / "warm")
-        base = min(baseline_read(files, dirs) for _ in range(3))
-        mine, res = min((ours(Path(tmp) / f"run{i}") for i in range(3)), key=lambda x: x[0])
-    print(f"files: {len(files)} ({DEPLOYMENT.name})")
+        pairs = []  # baseline and ours in turn, so that a change of the machine's load hits both
+        for i in range(RUNS):
+            base = baseline_read(files, dirs)
+            mine, res = ours(Path(tmp) / f"run{i}")
+            pairs.append((base, mine))
+    base, mine = (float(np.median([p[k] for p in pairs])) for k in (0, 1))
+    ratio = float(np.median([m / b for b, m in pairs]))
+    print(f"files: {len(files)} ({DEPLOYMENT.name}); {RUNS} runs of each, in turn; medians")
     print(f"dbdreader MultiDBD read of the same files and sensors: {base:.3f} s")
     print(f"ingest (read + surfacings + segments + Parquet):       {mine:.3f} s "
           f"({res.n_surfacings} surfacings, {res.n_segments} segments, {len(res.missions)} missions)")
-    print(f"ratio ingest / dbdreader: {mine / base:.2f}x (target <= 1.5x)")
+    print(f"ratio ingest / dbdreader (median of the {RUNS} pairs): {ratio:.2f}x "
+          f"(min {min(m / b for b, m in pairs):.2f}x, max {max(m / b for b, m in pairs):.2f}x; target <= 1.5x)")
     long_number_line()
 
 

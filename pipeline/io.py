@@ -68,8 +68,11 @@ def write_table(df: pd.DataFrame, path: str | os.PathLike, schema: pa.Schema,
         table = table.replace_schema_metadata({**(table.schema.metadata or {}),
                                                **{k.encode(): v.encode() for k, v in metadata.items()}})
     path = Path(path)
+    # dictionary-encode the text columns only: numbers and times rarely repeat, and trying costs
+    # more than a third of the write on the long NAVIGATION tables
+    text = [f.name for f in schema if pa.types.is_string(f.type) or pa.types.is_large_string(f.type)]
     with atomic_path(path) as tmp:
-        pq.write_table(table, tmp, compression="zstd")
+        pq.write_table(table, tmp, compression="zstd", use_dictionary=text)
     return path
 
 

@@ -511,8 +511,14 @@ VOCABULARY: dict[str, Vocab] = {
 
 
 def empty_frame(table: Table):
-    """An empty DataFrame with the table's columns and dtypes."""
-    return table.schema.empty_table().to_pandas()
+    """An empty DataFrame with the table's columns and dtypes (a fresh copy each call)."""
+    frame = _EMPTY.get(table.name)
+    if frame is None:  # the Arrow -> pandas conversion costs milliseconds, and ingest asks often
+        frame = _EMPTY[table.name] = table.schema.empty_table().to_pandas()
+    return frame.copy()
+
+
+_EMPTY: dict = {}
 
 
 def render_markdown() -> str:

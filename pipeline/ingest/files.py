@@ -47,7 +47,7 @@ def utc_from_s(seconds) -> pd.DatetimeIndex:
     s = np.asarray(seconds, float)
     ok = np.isfinite(s) & (np.abs(s) < 9.2e9)
     ns = np.where(ok, np.round(np.where(ok, s, 0.0) * 1e9), float(np.iinfo(np.int64).min))
-    return pd.to_datetime(ns.astype("int64"), utc=True)
+    return pd.DatetimeIndex(ns.astype("int64").view("datetime64[ns]"), tz="UTC")  # int64 min is NaT
 
 
 def classify(path: Path) -> SourceKind | None:

@@ -45,12 +45,12 @@ def navigation(s: Sensors | None, files: list[str], deployment: str, mission: st
         j = np.searchsorted(tv, t, side="left")  # the first file's value logged at that time
         jj = np.clip(j, 0, max(tv.size - 1, 0))
         hit = (j < tv.size) & (tv[jj] == t) if tv.size else np.zeros(t.size, bool)
-        cols[col] = np.where(hit, np.asarray(convert(vv[jj]) if tv.size else np.nan, dtype=float), np.nan)
+        cols[col] = np.where(hit, np.asarray(convert(vv), dtype=float)[jj] if tv.size else np.nan, np.nan)
         file = np.where((file < 0) & hit, fv[jj] if tv.size else -1, file)
     df = pd.DataFrame({"time_s": t, **cols})
     for sensor, col in (("c_wpt_lat", "wpt_lat_deg"), ("c_wpt_lon", "wpt_lon_deg")):
         tw, vw, _ = valid(s, sensor)
-        df[col] = nmea_to_decimal(held(tw, vw, t))
+        df[col] = held(tw, nmea_to_decimal(vw), t)
     unset = (df["wpt_lat_deg"] == 0) & (df["wpt_lon_deg"] == 0)  # (0, 0): no waypoint set
     df.loc[unset, ["wpt_lat_deg", "wpt_lon_deg"]] = np.nan
     df["source_file"] = np.asarray(files, dtype=object)[file] if files else ""

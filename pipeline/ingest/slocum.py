@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from numba import njit
 
 from pipeline.ingest.files import TIME_RANGE_S, UNASSIGNED, CacheDir, is_science, mission_from_full_filename, mission_from_name
 
@@ -112,12 +113,37 @@ FileRead = tuple[dict[str, tuple[np.ndarray, np.ndarray]] | None, str, str | Non
 
 
 @functools.lru_cache(maxsize=64)
-def _chunk_table(n_state_bytes: int, byte_sizes: tuple[int, ...]) -> list[list[int]]:
-    """``[b][x]``: the data bytes announced by state byte ``b`` holding ``x`` (4 sensors of 2 bits
+def _chunk_table(n_state_bytes: int, byte_sizes: tuple[int, ...]) -> np.ndarray:
+    """``[b, x]``: the data bytes announced by state byte ``b`` holding ``x`` (4 sensors of 2 bits
     each, most significant first; 2 = updated). One per sensor list (files of a mission share it)."""
     n = len(byte_sizes)
-    return [[sum(byte_sizes[4 * b + k] for k in range(4) if 4 * b + k < n and (x >> (6 - 2 * k)) & 3 == 2)
-             for x in range(256)] for b in range(n_state_bytes)]
+    return np.array([[sum(byte_sizes[4 * b + k] for k in range(4) if 4 * b + k < n and (x >> (6 - 2 * k)) & 3 == 2)
+                      for x in range(256)] for b in range(n_state_bytes)], dtype=np.int64).reshape(n_state_bytes, 256)
+
+
+#: how :func:`_walk` stopped
+_ENDED, _AT_END_MARK, _CUT_IN_STATE, _CUT_IN_CYCLE, _NO_SEPARATOR = range(5)
+
+
+@njit(cache=True)
+def _walk(data: np.ndarray, pos: int, lut: np.ndarray) -> tuple[int, int, int, int]:
+    """The cycle walk of :func:`check_cycles`, compiled: (how it stopped, cycles, pos, end)."""
+    size, n_state, n = data.size, lut.shape[0], 0
+    while pos < size:
+        if pos + n_state > size:
+            return _CUT_IN_STATE, n, pos, 0
+        c = 0
+        for b in range(n_state):
+            c += lut[b, data[pos + b]]
+        end = pos + n_state + c
+        if end > size:
+            return _CUT_IN_CYCLE, n, pos, end
+        if end == size or data[end] == 0x58:  # end of file, or 'X': end of data
+            return _AT_END_MARK, n + 1, pos, end
+        if data[end] != 0x64:  # 'd'
+            return _NO_SEPARATOR, n, pos, end
+        pos, n = end + 1, n + 1
+    return _ENDED, n, pos, 0
 
 
 def check_cycles(data: bytes, start: int, n_state_bytes: int, byte_sizes: Sequence[int]) -> tuple[int, str | None]:
@@ -130,29 +156,19 @@ def check_cycles(data: bytes, start: int, n_state_bytes: int, byte_sizes: Sequen
         The number of data cycles (0-based, the initial one included) that end where a ``d``
         separator, the ``X`` end marker or the end of the file follows, and None; or, when the
         walk stops early, why (truncated inside a cycle, or no separator after a cycle: the
-        structure is corrupt from there on). Linear in the file size.
+        structure is corrupt from there on). Linear in the file size (compiled: about 1 ns a byte).
     """
-    lut = _chunk_table(n_state_bytes, tuple(byte_sizes))
-    size, pos, n = len(data), start + 17, 0
-    chunk: dict[bytes, int] = {}  # data bytes announced by a cycle's state bytes (few distinct ones)
+    size, pos = len(data), start + 17
     if size < pos:
         return 0, f"truncated inside the known cycle (file of {size} bytes)"
-    while pos < size:
-        state = data[pos:pos + n_state_bytes]
-        c = chunk.get(state)
-        if c is None:
-            if len(state) < n_state_bytes:
-                return n, f"truncated: the file ends inside the state bytes of cycle {n} (byte {pos} of {size})"
-            c = chunk[state] = sum(lut[b][x] for b, x in enumerate(state))
-        end = pos + n_state_bytes + c
-        if end > size:
-            return n, f"truncated: the file ends inside cycle {n} (it needs bytes {pos}..{end}, the file has {size})"
-        if end == size or data[end] == 0x58:  # end of file, or 'X': end of data
-            return n + 1, None
-        if data[end] != 0x64:  # 'd'
-            return n, (f"corrupt: no cycle separator after cycle {n} (byte {end} is {data[end]:#04x}, "
-                       "not 'd' or 'X'); the cycles from there on do not parse")
-        pos, n = end + 1, n + 1
+    how, n, pos, end = _walk(np.frombuffer(data, dtype=np.uint8), pos, _chunk_table(n_state_bytes, tuple(byte_sizes)))
+    if how == _CUT_IN_STATE:
+        return n, f"truncated: the file ends inside the state bytes of cycle {n} (byte {pos} of {size})"
+    if how == _CUT_IN_CYCLE:
+        return n, f"truncated: the file ends inside cycle {n} (it needs bytes {pos}..{end}, the file has {size})"
+    if how == _NO_SEPARATOR:
+        return n, (f"corrupt: no cycle separator after cycle {n} (byte {end} is {data[end]:#04x}, "
+                   "not 'd' or 'X'); the cycles from there on do not parse")
     return n, None
 
 

@@ -198,7 +198,8 @@ def _mission_tables(mission: str, got: _Collected, series, deployment: str, rule
     """The four partition tables of one mission: binary and dialog surfacings merged, time-ordered
     and renumbered, surfacings without a current of their own given the latest earlier one
     (``start_current``: what the glider held at the end of its previous mission); sensors
-    pointed at the renumbered surfacings; segments."""
+    pointed at the renumbered surfacings; segments. ``files``: the binaries of ``series`` by
+    index, relative to the archive root (NAVIGATION's ``source_file``)."""
     parts = got.surf.get(mission, [])
     binary = next((p for p in parts if (p["_src"] == 0).all()), pd.DataFrame())
     dialogs = pd.concat([p for p in parts if not (p["_src"] == 0).all()] or [pd.DataFrame()], ignore_index=True)
@@ -306,30 +307,39 @@ def ingest(sources: Sequence[Path | str], deployment: str, out_dir: Path, cache_
     todo = sorted(set(got.surf) | set(got.rejects) | set(got.sens), key=mission_order)
     previous.update(previous_missions(todo))
     built: dict[str, dict[str, pd.DataFrame]] = {}
-    for m in todo:  # in mission order: each mission starts with what the previous one ended with
-        before = built.get(previous.get(m, ""), {}).get(SURFACINGS.name)
-        start = tuple(before[["water_vx_mps", "water_vy_mps"]].iloc[-1]) if before is not None and len(before) else None
-        built[m] = _mission_tables(m, got, read.series.get(m), deployment, rules, start, read.files,
-                                   surfacings_only=missions is not None and m not in missions)
-    fresh = {m: t for m, t in built.items() if missions is None or m in missions}
-    for m, t in fresh.items():
-        res.n_surfacings += len(t[SURFACINGS.name])
-        res.n_segments += len(t[SEGMENTS.name])
-        res.n_rejects += len(t[REJECTS.name])
-        res.n_rejected_files += int((t[REJECTS.name]["kind"] == "file").sum())
-        if m != UNASSIGNED:
-            res.missions.append(m)
-    relative = {m: {tab.name: _relative(t[tab.name], root) for tab in INGEST_PARTS} for m, t in fresh.items()}
-    jobs = [(relative[m][tab.name], layout.part(tab, m), tab.schema, root) for m in fresh for tab in INGEST_PARTS]
-    if mission_files or missions is None:  # a one-mission ingest without mission files keeps them
-        jobs += [(_relative(_frame(WAYPOINTS, pd.concat(wpts, ignore_index=True) if wpts else []), root),
-                  layout.table(WAYPOINTS), WAYPOINTS.schema, root),
-                 (_relative(_frame(SETTINGS, pd.concat(sets, ignore_index=True) if sets else []), root),
-                  layout.table(SETTINGS), SETTINGS.schema, root)]
-    _write_all(jobs)
+    relative: dict[str, dict[str, pd.DataFrame]] = {}  # the fresh missions' tables as written
+    nav_files = [relative_source(f, root) for f in read.files]  # NAVIGATION's many rows name these only
+    with _Writes() as writes:  # each mission's tables are written while the next one is built
+        for m in todo:  # in mission order: each mission starts with what the previous one ended with
+            before = built.get(previous.get(m, ""), {}).get(SURFACINGS.name)
+            start = tuple(before[["water_vx_mps", "water_vy_mps"]].iloc[-1]) if before is not None and len(before) else None
+            built[m] = t = _mission_tables(m, got, read.series.get(m), deployment, rules, start, nav_files,
+                                           surfacings_only=missions is not None and m not in missions)
+            if missions is not None and m not in missions:
+                continue
+            relative[m] = {tab.name: t[tab.name] if tab is NAVIGATION else _relative(t[tab.name], root)
+                           for tab in INGEST_PARTS}
+            for tab in INGEST_PARTS:
+                writes.submit(relative[m][tab.name], layout.part(tab, m), tab.schema, root)
+            _count(res, m, t)
+        if mission_files or missions is None:  # a one-mission ingest without mission files keeps them
+            writes.submit(_relative(_frame(WAYPOINTS, pd.concat(wpts, ignore_index=True) if wpts else []), root),
+                          layout.table(WAYPOINTS), WAYPOINTS.schema, root)
+            writes.submit(_relative(_frame(SETTINGS, pd.concat(sets, ignore_index=True) if sets else []), root),
+                          layout.table(SETTINGS), SETTINGS.schema, root)
     _aggregate(layout, relative, root)
-    _log_counts(res, fresh, sum(len(w) for w in wpts), sum(len(s) for s in sets))
+    _log_counts(res, relative, sum(len(w) for w in wpts), sum(len(s) for s in sets))
     return res
+
+
+def _count(res: IngestResult, mission: str, tables: dict[str, pd.DataFrame]) -> None:
+    """Add one fresh mission's rows to the counts of ``res``."""
+    res.n_surfacings += len(tables[SURFACINGS.name])
+    res.n_segments += len(tables[SEGMENTS.name])
+    res.n_rejects += len(tables[REJECTS.name])
+    res.n_rejected_files += int((tables[REJECTS.name]["kind"] == "file").sum())
+    if mission != UNASSIGNED:
+        res.missions.append(mission)
 
 
 def _log_counts(res: IngestResult, fresh: dict[str, dict[str, pd.DataFrame]], n_waypoints: int,
@@ -361,14 +371,26 @@ def _relative(df: pd.DataFrame, root: Path) -> pd.DataFrame:
     return df.assign(source_file=rel[codes] if len(rel) else df["source_file"])
 
 
-def _write_all(jobs: list[tuple[pd.DataFrame, Path, object, Path | None]]) -> None:
-    """Write ``(frame, path, schema, root)`` tables atomically, a few at a time (Parquet encoding and
-    fsync release the GIL); a table with ``source_file`` records ``root`` as the archive root of its paths."""
-    with ThreadPoolExecutor(max_workers=4) as pool:
-        for f in [pool.submit(write_table, df, path, schema,
-                              {ARCHIVE_ROOT_KEY: str(root)} if root and "source_file" in schema.names else None)
-                  for df, path, schema, root in jobs]:
-            f.result()
+class _Writes:
+    """Tables written atomically a few at a time in the background (Parquet encoding and fsync
+    release the GIL) while the caller goes on; leaving the ``with`` block waits for every write
+    and raises the first error. A table with ``source_file`` records ``root`` as the archive root
+    of its paths."""
+
+    def __enter__(self) -> "_Writes":
+        self._pool, self._futures = ThreadPoolExecutor(max_workers=4), []
+        return self
+
+    def submit(self, df: pd.DataFrame, path: Path, schema, root: Path | None) -> None:
+        meta = {ARCHIVE_ROOT_KEY: str(root)} if root and "source_file" in schema.names else None
+        self._futures.append(self._pool.submit(write_table, df, path, schema, meta))
+
+    def __exit__(self, *exc) -> None:
+        try:
+            for f in self._futures:
+                f.result()
+        finally:
+            self._pool.shutdown(wait=True, cancel_futures=True)
 
 
 def aggregate(deployment_dir: Path) -> None:
@@ -395,7 +417,9 @@ def _aggregate(layout: DeploymentLayout, fresh: dict[str, dict[str, pd.DataFrame
             df = df.sort_values(["time_utc", "mission"], kind="stable").reset_index(drop=True)
         jobs.append((df, layout.table(table), table.schema, common))
     jobs += [(empty_frame(t), layout.table(t), t.schema, root) for t in (WAYPOINTS, SETTINGS) if not layout.table(t).exists()]
-    _write_all(jobs)
+    with _Writes() as writes:
+        for job in jobs:
+            writes.submit(*job)
 
 
 __all__ = ["IngestResult", "aggregate", "ingest"]
