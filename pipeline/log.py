@@ -23,6 +23,8 @@ from tqdm import tqdm
 T = TypeVar("T")
 #: logger of the console lines (one per stage per deployment, the summary's warnings)
 CONSOLE = "pipeline.console"
+#: the dask event topic of progress lines from workers
+PROGRESS_TOPIC = "glider-replay-progress"
 #: seconds between two progress lines when stderr is not a terminal
 PROGRESS_EVERY_S = 10.0
 _FORMAT = "%(asctime)s %(levelname)s %(processName)s %(name)s: %(message)s"
@@ -106,8 +108,31 @@ def _lines(items: Iterable[T], desc: str, total: int | None, unit: str) -> Itera
         yield item
         now = time.monotonic()
         if now - last >= PROGRESS_EVERY_S and (total is None or i < total):
-            console("%s: %d%s %s done (%.0f s)", desc, i, f"/{total}" if total else "", unit, now - t0)
+            _progress_line(f"{desc}: {i}{f'/{total}' if total else ''} {unit} done ({now - t0:.0f} s)")
             last = now
+
+
+def _progress_line(msg: str) -> None:
+    """A progress line for the console; inside a dask worker, an event of :data:`PROGRESS_TOPIC`
+    that the driver's client prints (``pipeline.run.executor``), since a worker's console is not
+    the user's."""
+    worker = _dask_worker()
+    if worker is not None:
+        worker.log_event(PROGRESS_TOPIC, msg)
+    else:
+        console("%s", msg)
+
+
+def _dask_worker():
+    """The dask worker running this code, or None (distributed not even imported: not a worker)."""
+    if "distributed" not in sys.modules:
+        return None
+    from distributed import get_worker
+
+    try:
+        return get_worker()
+    except ValueError:
+        return None
 
 
 def progress(items: Iterable[T], desc: str, total: int | None = None, unit: str = "it") -> Iterator[T]:

@@ -128,28 +128,42 @@ _STATUS = {"converged": "ok", "no_solution": "no_solution", "beyond_max_dive": "
            "not_converged": "not_converged", "invalid": "not_aimed"}
 
 
-def through_field(ctx: AimContext, bias: tuple[np.ndarray, np.ndarray] | None = None):
-    """The aim through the mission's ocean model (plus a constant ``bias`` current per segment)
-    at the model flights' speed, by :func:`pipeline.glider.solver.solve_aim`; ``no_forecast``
-    for every usable segment when the mission has no model. Returns (Aim, AimSolution or None)."""
-    from pipeline.glider.solver import solve_aim
+#: segments aimed through a field together: one step of the progress shown inside a mission
+AIM_BATCH = 64
 
-    n, p = ctx.n, ctx.params
+
+def through_field(ctx: AimContext, bias: tuple[np.ndarray, np.ndarray] | None = None, *, method: str = "") -> Aim:
+    """The aim through the mission's ocean model (plus a constant ``bias`` current per segment)
+    at the model flights' speed, by :func:`pipeline.glider.solver.solve_aim`, :data:`AIM_BATCH`
+    usable segments at a time (a progress step each, named by ``method``); ``no_forecast`` for
+    every usable segment when the mission has no model."""
+    from pipeline.glider.solver import solve_aim
+    from pipeline.log import progress
+
+    n, p, use = ctx.n, ctx.params, ctx.usable
     nan = np.full(n, np.nan)
-    if ctx.ocean is None or not ctx.usable.any():
-        status = np.where(ctx.usable, "no_forecast", "not_aimed").astype(object)
+    if ctx.ocean is None or not use.any():
+        status = np.where(use, "no_forecast", "not_aimed").astype(object)
         return Aim(nan, nan.copy(), nan.copy(), ctx.speed_mps.astype(float), status, nan.copy(), nan.copy(),
-                   nan.copy(), nan.copy(), np.zeros(n, np.int32)), None
-    use = ctx.usable
-    bx, by = bias if bias is not None else (np.zeros(n), np.zeros(n))
-    sol = solve_aim(np.where(use, ctx.column("start_lat_deg"), np.nan), ctx.column("start_lon_deg"),
-                    ctx.column("wpt_lat_deg"), ctx.column("wpt_lon_deg"), ctx.seg["start_time_utc"].to_numpy("datetime64[ns]"),
-                    ctx.ocean, speed_mps=ctx.speed_mps, pitch_deg=ctx.pitch_deg, max_depth_m=ctx.max_depth_m,
-                    time_step_s=p.time_step_s, tolerance_m=p.tolerance_m, max_flights=p.max_iterations,
-                    max_dive_s=p.max_dive_s, bias_east_mps=np.nan_to_num(bx), bias_north_mps=np.nan_to_num(by))
-    status = np.array([_STATUS[s] for s in sol.status], dtype=object)
-    return Aim(sol.lat_deg, sol.lon_deg, sol.flight_time_s, ctx.speed_mps.astype(float), status, nan.copy(),
-               nan.copy(), sol.pred_lat_deg, sol.pred_lon_deg, sol.flights), sol
+                   nan.copy(), nan.copy(), np.zeros(n, np.int32))
+    bx, by = (np.nan_to_num(b) for b in bias) if bias is not None else (np.zeros(n), np.zeros(n))
+    lat, lon = ctx.column("start_lat_deg"), ctx.column("start_lon_deg")
+    wlat, wlon = ctx.column("wpt_lat_deg"), ctx.column("wpt_lon_deg")
+    t0 = ctx.seg["start_time_utc"].to_numpy("datetime64[ns]")
+    out = Aim(nan, nan.copy(), nan.copy(), ctx.speed_mps.astype(float), np.full(n, "not_aimed", dtype=object),
+              nan.copy(), nan.copy(), nan.copy(), nan.copy(), np.zeros(n, np.int32))
+    idx = np.flatnonzero(use)
+    batches = np.array_split(idx, -(-idx.size // AIM_BATCH))
+    mission = str(ctx.seg["mission"].iloc[0]) if "mission" in ctx.seg.columns else ""
+    for b in progress(batches, desc=f"{mission} aim {method}".strip(), total=len(batches), unit="batches"):
+        sol = solve_aim(lat[b], lon[b], wlat[b], wlon[b], t0[b], ctx.ocean, speed_mps=ctx.speed_mps[b],
+                        pitch_deg=ctx.pitch_deg[b], max_depth_m=ctx.max_depth_m[b], time_step_s=p.time_step_s,
+                        tolerance_m=p.tolerance_m, max_flights=p.max_iterations, max_dive_s=p.max_dive_s,
+                        bias_east_mps=bx[b], bias_north_mps=by[b])
+        out.lat_deg[b], out.lon_deg[b], out.flight_time_s[b] = sol.lat_deg, sol.lon_deg, sol.flight_time_s
+        out.pred_lat_deg[b], out.pred_lon_deg[b], out.flights[b] = sol.pred_lat_deg, sol.pred_lon_deg, sol.flights
+        out.status[b] = [_STATUS[s] for s in sol.status]
+    return out
 
 
 __all__ = ["Aim", "AimContext", "AimingMethod", "constant_current", "through_field"]

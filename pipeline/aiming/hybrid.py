@@ -41,7 +41,7 @@ def bias(ctx: AimContext) -> tuple[np.ndarray, np.ndarray]:
 
 def aim(ctx: AimContext) -> Aim:
     bx, by = bias(ctx)
-    out, _ = through_field(ctx, (bx, by))
+    out = through_field(ctx, (bx, by), method="hybrid")
     out.forecast_vx_mps, out.forecast_vy_mps = bx, by  # the bias it added to the model
     return out
 

@@ -7,7 +7,7 @@ from pipeline.aiming.base import Aim, AimContext, AimingMethod, through_field
 
 
 def aim(ctx: AimContext) -> Aim:
-    return through_field(ctx)[0]
+    return through_field(ctx, method="ocean")
 
 
 METHOD = AimingMethod("ocean", "ocean model", "tab:green", aim, __doc__)

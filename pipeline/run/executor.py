@@ -33,7 +33,7 @@ from typing import Any
 import dask
 
 from pipeline.errors import ConfigError, PipelineError
-from pipeline.log import adopt, get_logger
+from pipeline.log import PROGRESS_TOPIC, adopt, console, get_logger
 
 log = get_logger(__name__)
 SCHEDULERS = ("sync", "threads", "local")
@@ -137,6 +137,8 @@ class Executor:
                 except OSError as exc:
                     raise ConfigError(f"--scheduler {self.scheduler}: cannot reach the dask scheduler ({exc}); "
                                       "start it (`dask scheduler`) or check the address") from None
+            # progress inside a mission, from the workers, printed here (pipeline.log.progress)
+            self._client.subscribe_topic(PROGRESS_TOPIC, lambda event: console("%s", event[1]))
             log.info("dask: %s, %d workers", self._client.scheduler.address,
                      len(self._client.scheduler_info()["workers"]))
 

@@ -28,7 +28,8 @@ def test_a_run_prints_one_line_per_stage_progress_and_the_summary(tmp_path):
     err = p.stderr.splitlines()
     stage_lines = [line for line in err if re.fullmatch(r"demo (\w+): .*", line) and " done (" not in line
                    or re.fullmatch(r"demo \w+: done \([\d.]+ s\)", line)]
-    progress = [line for line in err if re.fullmatch(r"demo \w+: \d+/\d+ missions done \(\d+ s\)", line)]
+    progress = [line for line in err if re.fullmatch(r"demo \w+: \d+/\d+ missions done \(\d+ s\)", line)
+                or re.fullmatch(r"\S+ aim \w+: \d+/\d+ batches done \(\d+ s\)", line)]  # inside a mission
     assert [line.split()[1].rstrip(":") for line in stage_lines] == list(STAGES), err
     assert len(err) == len(stage_lines) + len(progress), err  # nothing else on stderr
     out = p.stdout.splitlines()
