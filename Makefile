@@ -13,7 +13,7 @@ MISSION    ?=
 RUN_ARGS := $(if $(DEPLOYMENT),$(CATALOG)/$(DEPLOYMENT).toml,$(CATALOG)) --out $(OUT) \
             $(if $(MISSIONS),--mission $(MISSIONS)) $(if $(SCHEDULER),--scheduler $(SCHEDULER))
 
-.PHONY: install browser all test bench verify view screenshot clean
+.PHONY: install browser mesa all test bench verify view screenshot clean
 
 install: $(STAMP) browser
 
@@ -49,8 +49,14 @@ verify: $(STAMP)
 view: $(STAMP)
 	$(PY) -m pipeline view $(OUT) $(if $(DEPLOYMENT),--deployment $(DEPLOYMENT)) $(if $(MISSION),--mission $(MISSION))
 
+## mesa: Debian's mesa-vulkan-drivers (a software Vulkan), with which the Rerun viewer renders headless
+mesa:
+	@ls /usr/share/vulkan/icd.d/lvp_icd*.json >/dev/null 2>&1 || { [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null && \
+	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq mesa-vulkan-drivers >/dev/null; } || \
+	  echo "WARNING: mesa-vulkan-drivers is not installed and could not be (needs apt-get as root): the headless viewer cannot render"
+
 ## screenshot: render one mission headless with the Rerun viewer into docs/replay.png
-screenshot: $(STAMP)
+screenshot: $(STAMP) mesa
 	$(PY) -m pipeline view $(OUT) $(if $(DEPLOYMENT),--deployment $(DEPLOYMENT)) $(if $(MISSION),--mission $(MISSION)) --screenshot docs/replay.png
 
 clean:

@@ -5,6 +5,8 @@ Both versions ingest and fetch each real deployment of ``catalog/shared`` themse
 ingest outputs differ in schema), then only ``pipeline.replay.replay`` of every mission is timed,
 in a fresh process each, on the same machine in the same run. The baseline is the commit before
 the firmware ingest and replay (:data:`BASELINE_COMMIT`), checked out into a temporary worktree.
+Ours is timed twice on the same outputs: with the paper's two methods (glider, ocean: the firmware
+replay that issue 13 compares) and with every registered method (issue 14).
 """
 
 from __future__ import annotations
@@ -24,7 +26,15 @@ from pipeline.ocean import fetch
 from pipeline.replay import replay
 from pipeline.run import find_descriptors
 from pipeline.run.catalog import load_descriptor
-out = Path(sys.argv[1]); total_s, n = 0.0, 0
+out, variants = Path(sys.argv[1]), {"replay_s": None}
+try:  # ours: the firmware replay alone (the paper's two methods) and with every registered method
+    import pipeline.aiming as aiming, pipeline.replay.methods as rm
+    every = aiming.methods
+    paper = lambda: tuple(m for m in every() if m.name in ("glider", "ocean"))
+    variants = {"replay_s": paper, "replay_all_s": every}
+except ImportError:  # the baseline has no registry: its replay is the paper's two methods
+    pass
+total = dict.fromkeys(variants, 0.0); n = 0
 for path in find_descriptors([Path(sys.argv[2])]):
     dep = load_descriptor(path)
     res = ingest(list(dep.archive), dep.name, out, cache_dirs=list(dep.cache_dirs))
@@ -32,11 +42,14 @@ for path in find_descriptors([Path(sys.argv[2])]):
     if res.n_segments == 0:
         continue
     fetch(d, dep.ocean, out / "_cache")
-    t0 = time.perf_counter()
-    replay(d, dep.replay)
-    total_s += time.perf_counter() - t0
+    for key, chosen in variants.items():
+        if chosen is not None:
+            rm.methods = chosen
+        t0 = time.perf_counter()
+        replay(d, dep.replay)
+        total[key] += time.perf_counter() - t0
     n += res.n_segments
-print(json.dumps({"replay_s": total_s, "segments": n}))
+print(json.dumps({**total, "segments": n}))
 """
 
 
@@ -51,9 +64,11 @@ def main() -> None:
         ours = _time(ROOT, Path(tmp) / "out-ours")
     ratio = ours["replay_s"] / before["replay_s"]
     print("replay stage over the shared catalog (ingest and fetch untimed; each version its own):")
-    print(f"  baseline {BASELINE_COMMIT} (before the firmware replay and the aiming methods): "
+    print(f"  baseline {BASELINE_COMMIT} (before the firmware replay and the aiming methods; glider + ocean): "
           f"{before['replay_s']:6.1f} s for {before['segments']} segments")
-    print(f"  ours (heading controller, DR-vs-UKF ellipses, every registered aiming method): "
+    print(f"  ours, the firmware replay (heading controller, DR-vs-UKF ellipses; glider + ocean): "
           f"{ours['replay_s']:6.1f} s for {ours['segments']} segments")
-    print(f"  ratio {ratio:.2f} (issue 13 target <= {TARGET_RATIO:.2f} for the firmware replay) -> "
-          f"{'met' if ratio <= TARGET_RATIO else 'NOT met'}")
+    print(f"  ratio {ratio:.2f} (issue 13 target <= {TARGET_RATIO:.2f}) -> {'met' if ratio <= TARGET_RATIO else 'NOT met'}")
+    print(f"  ours with every registered aiming method: {ours['replay_all_s']:6.1f} s "
+          f"({ours['replay_all_s'] / ours['replay_s']:.2f}x the firmware replay; "
+          f"{ours['segments'] / ours['replay_all_s']:.1f} segments/s)")
