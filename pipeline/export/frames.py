@@ -1,11 +1,13 @@
 """Inputs of the replay export and the geometry both writers draw, computed once per mission.
 
 A mission's export reads ``replay/<mission>.parquet`` (REPLAY, one row per segment),
-``tracks/<mission>.parquet`` (TRACKS, the flown sawtooth) and the deployment's
+``tracks/<mission>.parquet`` (TRACKS, the flown sawtooth), ``aims/<mission>.parquet`` (AIMS, one
+row per segment and aiming method, when the replay wrote one) and the deployment's
 ``surfacings.parquet`` (SURFACINGS). :func:`mission_geometry` derives, vectorised, what the Rerun
 and MCAP writers need: local ENU coordinates (metres east/north of the mission's first L, z =
 -depth), the UKF 3-sigma ellipse as a lat/lon polygon and as an ellipsoid, its ENU covariance,
-current arrows along the path and the per-segment aim differences.
+current arrows along the path, the per-segment aim differences, and every registered method's aim
+point and realised miss per segment (:mod:`pipeline.aiming.points`).
 
 The UKF ellipse of a segment is drawn around the predicted surfacing of the ocean-model aim
 (``pred_ocean_*``), where the replayed track (flown towards A_ocean) ends.
@@ -20,10 +22,12 @@ import numpy as np
 import pandas as pd
 
 from pipeline import __version__, geo
+from pipeline.aiming import AimingMethod
+from pipeline.aiming.points import aim_points, values
 from pipeline.errors import ReplayError
 from pipeline.io import read_json, read_table
 from pipeline.layout import DeploymentLayout
-from pipeline.schema import REPLAY, SURFACINGS, TRACKS
+from pipeline.schema import AIMS, REPLAY, SURFACINGS, TRACKS
 
 #: vertices of the 3-sigma ellipse polygon (closed: the first vertex is repeated)
 ELLIPSE_VERTICES = 72
@@ -53,6 +57,8 @@ class MissionInputs:
     surfacings: pd.DataFrame
     #: ``ocean/<mission>.json`` of the fetch stage ({} when the replay used an ocean passed in)
     ocean_fetch: dict = field(default_factory=dict)
+    #: AIMS rows of the mission (None when the replay wrote no ``aims/<mission>.parquet``)
+    aims: pd.DataFrame | None = None
 
 
 @dataclass(frozen=True)
@@ -83,6 +89,10 @@ class MissionGeometry:
     #: (n,) range_ocean_m - range_glider_m (m) and bearing_ocean - bearing_glider wrapped (deg)
     aim_range_difference_m: np.ndarray
     aim_bearing_difference_deg: np.ndarray
+    #: (method, (n,) aim latitude, (n,) aim longitude) of every registered method with aims here
+    aims: list[tuple[AimingMethod, np.ndarray, np.ndarray]] = field(default_factory=list)
+    #: method -> (n,) realised miss (m) of every method with AIMS rows here, in registry order
+    realised_miss_m: dict[str, np.ndarray] = field(default_factory=dict)
 
 
 def _read(path: Path, names: list[str], what: str) -> pd.DataFrame:
@@ -120,7 +130,10 @@ def load_mission(deployment_dir: Path, mission: str) -> MissionInputs:
                           "rerun the replay stage so both files come from one run")
     deployment = str(replay["deployment"].iloc[0]) if len(replay) else deployment_dir.name
     fetched = layout.ocean_record(mission)
-    return MissionInputs(deployment, mission, replay, tracks, surf, read_json(fetched) if fetched.is_file() else {})
+    aims_path = layout.aims(mission)
+    aims = _read(aims_path, AIMS.names, "aims table") if aims_path.is_file() else None
+    return MissionInputs(deployment, mission, replay, tracks, surf, read_json(fetched) if fetched.is_file() else {},
+                         aims)
 
 
 def _ellipse_frame(orientation_deg: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -204,6 +217,8 @@ def mission_geometry(inp: MissionInputs) -> MissionGeometry:
     vec = np.stack([trk["u_east_mps"].to_numpy(float)[arrows], trk["v_north_mps"].to_numpy(float)[arrows],
                     np.zeros(len(arrows))], axis=1) * ARROW_SCALE_S
 
+    points = aim_points(rep, inp.aims)
+    scored = [m.name for m, _, _ in points if inp.aims is not None and (inp.aims["method"] == m.name).any()]
     sep, _ = geo.inverse(rep["aim_glider_lat_deg"], rep["aim_glider_lon_deg"],
                          rep["aim_ocean_lat_deg"], rep["aim_ocean_lon_deg"])
     return MissionGeometry(
@@ -215,6 +230,7 @@ def mission_geometry(inp: MissionInputs) -> MissionGeometry:
         arrow_index=arrows, arrow_vector_m=vec, aim_separation_m=sep,
         aim_range_difference_m=(rep["range_ocean_m"] - rep["range_glider_m"]).to_numpy(float),
         aim_bearing_difference_deg=geo.wrap180(rep["bearing_ocean_deg"] - rep["bearing_glider_deg"]),
+        aims=points, realised_miss_m={m: values(rep, inp.aims, m, "realised_miss_m") for m in scored},
     )
 
 

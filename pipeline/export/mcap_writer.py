@@ -44,6 +44,17 @@ AIM_SCHEMA = {
                    "segment_id": {"type": "integer"}, "current_correction": {"type": "boolean"},
                    "flags": {"type": "string"}, "ocean_source": {"type": "string"}},
 }
+
+
+def realised_field(method: str) -> str:
+    """The /aim/diagnostics field of a method's realised miss (m), from its AIMS rows."""
+    return f"realised_miss_{method}_m"
+
+
+def aim_schema(scored: list[str]) -> dict:
+    """:data:`AIM_SCHEMA` with the realised-miss field of every method in ``scored``."""
+    extra = {realised_field(m): {"type": ["number", "null"]} for m in scored}
+    return AIM_SCHEMA | {"properties": AIM_SCHEMA["properties"] | extra}
 TRACK_SCHEMA = {
     "title": "glider_replay.TrackSample", "type": "object",
     "properties": {"segment_id": {"type": "integer"}, "depth_m": {"type": "number"},
@@ -75,15 +86,16 @@ def _color(r: int, g: int, b: int, a: float = 1.0) -> Color:
 class _Channels:
     """The typed channels of one file, bound to its context."""
 
-    def __init__(self, ctx: foxglove.Context, mission: str):
+    def __init__(self, ctx: foxglove.Context, mission: str, g: MissionGeometry):
         meta = {"mission": mission}
         fix = {t: LocationFixChannel(t, context=ctx, metadata=meta) for t in (
-            "/gps/fix", "/mission/waypoint", "/aim/glider", "/aim/ocean", "/predicted/glider",
+            "/gps/fix", "/mission/waypoint", *(f"/aim/{m.name}" for m, _, _ in g.aims), "/predicted/glider",
             "/predicted/ocean", "/track/position")}
         self.fix = fix
         self.scene = SceneUpdateChannel("/enu/scene", context=ctx, metadata=meta)
         self.geojson = GeoJsonChannel("/map/geojson", context=ctx, metadata=meta)
-        self.aim = foxglove.Channel("/aim/diagnostics", schema=AIM_SCHEMA, context=ctx, metadata=meta)
+        self.aim = foxglove.Channel("/aim/diagnostics", schema=aim_schema(list(g.realised_miss_m)), context=ctx,
+                                    metadata=meta)
         self.track = foxglove.Channel("/track/current", schema=TRACK_SCHEMA, context=ctx, metadata=meta)
 
 
@@ -139,6 +151,7 @@ def _aim(inp: MissionInputs, g: MissionGeometry, i: int) -> dict:
     derived = {"aim_separation_m": g.aim_separation_m[i], "aim_range_difference_m": g.aim_range_difference_m[i],
                "aim_bearing_difference_deg": g.aim_bearing_difference_deg[i]}
     out = {k: _json_value(derived[k] if k in derived else r[k]) for k in AIM_FIELDS}
+    out.update({realised_field(m): _json_value(v[i]) for m, v in g.realised_miss_m.items()})
     out.update(current_correction=bool(r.current_correction), flags=str(r.flags), ocean_source=str(r.ocean_source))
     return out
 
@@ -150,8 +163,8 @@ def _segment(ch: _Channels, inp: MissionInputs, g: MissionGeometry, i: int, ns: 
     r = inp.replay.iloc[i]
     cov = g.covariance_enu_m2[i]
     n = _fix(ch.fix["/mission/waypoint"], ns, r.wpt_lat_deg, r.wpt_lon_deg)
-    n += _fix(ch.fix["/aim/glider"], ns, r.aim_glider_lat_deg, r.aim_glider_lon_deg)
-    n += _fix(ch.fix["/aim/ocean"], ns, r.aim_ocean_lat_deg, r.aim_ocean_lon_deg)
+    for method, lat, lon in g.aims:
+        n += _fix(ch.fix[f"/aim/{method.name}"], ns, float(lat[i]), float(lon[i]))
     n += _fix(ch.fix["/predicted/glider"], ns, r.pred_glider_lat_deg, r.pred_glider_lon_deg, cov)
     n += _fix(ch.fix["/predicted/ocean"], ns, r.pred_ocean_lat_deg, r.pred_ocean_lon_deg, cov)
     ch.aim.log(_aim(inp, g, i), log_time=ns)
@@ -213,7 +226,7 @@ def write_mcap(inp: MissionInputs, geom: MissionGeometry, path: Path) -> Written
         writer = foxglove.open_mcap(tmp, allow_overwrite=True, context=ctx)
         try:
             writer.write_metadata("provenance", provenance(inp) | {"arrow_scale_s": str(ARROW_SCALE_S)})
-            ch = _Channels(ctx, inp.mission)
+            ch = _Channels(ctx, inp.mission, geom)
             n, done = 0, 0
             sid = s["surfacing_id"].to_numpy()
             fix_lat, fix_lon = s["gps_lat_deg"].to_numpy(float), s["gps_lon_deg"].to_numpy(float)

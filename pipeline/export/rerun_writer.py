@@ -4,9 +4,11 @@ Entity paths are documented in ``docs/entities.md``. Timelines: ``time`` (UTC ti
 always datetime64[ns]: bare int64 nanoseconds would silently become null time) and ``segment``
 (sequence = segment_id; surfacing_id for GPS fixes). The wall-clock ``log_time`` timeline is
 switched off so a recording depends on its data only. Dense series (track samples, per-segment
-statistics, fixes) and the per-segment kinds (aims, predictions, legs, UKF ellipses, paths,
-currents: one entity each, one row per segment) go through ``send_columns`` in chunks of
-segments, so the number of entities does not grow with the number of segments; the blueprint's
+statistics, fixes) and the per-segment kinds (each registered aiming method's aims
+``aim/<method>``, predictions, legs, UKF ellipses, paths, currents: one entity each, one row per
+segment; the methods' realised misses: one entity, a series per method) go through
+``send_columns`` in chunks of segments, so the number of entities does not grow with the number
+of segments (it grows by one per registered method with AIMS rows); the blueprint's
 visible time ranges make the map and 3D views draw every segment up to the time cursor. The
 stream writes to a temporary file that is renamed into place after ``disconnect()`` wrote the
 footer.
@@ -21,6 +23,9 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from pipeline import aiming
+from pipeline.aiming import AimingMethod
+from pipeline.aiming.points import rgba
 from pipeline.export.frames import MissionGeometry, MissionInputs, Written, provenance
 from pipeline.io import atomic_path
 from pipeline.schema import utc_ns
@@ -30,13 +35,14 @@ MAP_ZOOM = 13.0
 #: segments per send_columns batch of track samples (bounds the memory of one batch)
 CHUNK_SEGMENTS = 64
 
-COLORS = {  # RGBA
+#: RGBA of what is not an aiming method (the methods' aims and predictions take their registered colours)
+COLORS = {
     "gps": (255, 255, 255, 255), "waypoint": (250, 204, 21, 255), "leg": (148, 163, 184, 255),
-    "aim_glider": (249, 115, 22, 255), "aim_ocean": (59, 130, 246, 255),
-    "pred_glider": (251, 146, 60, 160), "pred_ocean": (96, 165, 250, 160),
-    "surfacing": (34, 197, 94, 255), "ukf": (239, 68, 68, 255), "path": (30, 64, 175, 255),
+    "surfacing": (236, 72, 153, 255), "ukf": (239, 68, 68, 255), "path": (30, 64, 175, 255),
     "current": (20, 184, 166, 255),
 }
+#: alpha of a predicted surfacing, drawn in the colour of the method it flew towards
+PREDICTED_ALPHA = 160 / 255
 
 
 #: what the map and 3D views draw at the time cursor: every row logged so far (the per-kind
@@ -127,7 +133,18 @@ def _log_segment_series(rec: rr.RecordingStream, inp: MissionInputs, g: MissionG
         "aim/actual_error_m": r["actual_error_m"], "aim/pred_glider_miss_m": r["pred_glider_miss_m"],
         "aim/ocean_miss_m": r["ocean_miss_m"], "aim/ukf_semi_major_m": r["ukf_semi_major_m"],
     }
-    return sum(_scalars(rec, f"{root}/series/{k}", t, seq, v) for k, v in series.items()) if len(r) else 0
+    if not len(r):
+        return 0
+    n = sum(_scalars(rec, f"{root}/series/{k}", t, seq, v) for k, v in series.items())
+    if g.realised_miss_m:  # one entity, one series per method (SeriesLines names and colours them)
+        names = list(g.realised_miss_m)
+        rec.log(f"{root}/series/aim/realised_miss_m", rr.SeriesLines(
+            names=[f"realised miss, {m} (m)" for m in names],
+            colors=[rgba(aiming.get(m).color) for m in names]), static=True)
+        rec.send_columns(f"{root}/series/aim/realised_miss_m", indexes=_indexes(t, seq),
+                         columns=rr.Scalars.columns(scalars=np.stack([g.realised_miss_m[m] for m in names], axis=1)))
+        n += len(r) + 1
+    return n
 
 
 def _log_track_chunk(rec: rr.RecordingStream, inp: MissionInputs, g: MissionGeometry, root: str,
@@ -151,15 +168,8 @@ def _ok(*cols) -> np.ndarray:
 
 
 #: entity (under the mission's root) -> (archetype, style, legend text) of the per-segment kinds
-KINDS = {
-    "aim/glider": (rr.GeoPoints, dict(radii=rr.Radius.ui_points(5.0), colors=COLORS["aim_glider"]),
-                   "A_glider, the on-board aim point"),
-    "aim/ocean": (rr.GeoPoints, dict(radii=rr.Radius.ui_points(5.0), colors=COLORS["aim_ocean"]),
-                  "A_ocean, the ocean-model aim point"),
-    "predicted/glider": (rr.GeoPoints, dict(radii=rr.Radius.ui_points(5.0), colors=COLORS["pred_glider"]),
-                         "predicted surfacing flying towards A_glider"),
-    "predicted/ocean": (rr.GeoPoints, dict(radii=rr.Radius.ui_points(5.0), colors=COLORS["pred_ocean"]),
-                        "predicted surfacing flying towards A_ocean"),
+#: that are not aims or predictions (:func:`kinds` adds those from the registry)
+OTHER_KINDS = {
     "surfacing": (rr.GeoPoints, dict(radii=rr.Radius.ui_points(6.0), colors=COLORS["surfacing"]),
                   "actual surfacing (first GPS fix after the dive)"),
     "legs": (rr.GeoLineStrings, dict(radii=rr.Radius.ui_points(1.5), colors=COLORS["leg"]), "planned leg L -> W"),
@@ -170,30 +180,46 @@ KINDS = {
     "enu/path": (rr.LineStrips3D, dict(colors=COLORS["path"]), "replayed sawtooth of the segment (3D)"),
     "enu/currents": (rr.Arrows3D, dict(colors=COLORS["current"]), "model current along the path (3D, 1000 s)"),
 }
+#: the replay's predicted surfacings (REPLAY ``pred_<method>_*``): the model flights towards these aims
+PREDICTED = ("glider", "ocean")
+
+
+def kinds(drawn: tuple[AimingMethod, ...]) -> dict[str, tuple]:
+    """Every per-segment kind of a mission: ``aim/<method>`` for each method ``drawn`` (its
+    registered colour and label), ``predicted/glider`` and ``predicted/ocean``, then
+    :data:`OTHER_KINDS`."""
+    out = {f"aim/{m.name}": (rr.GeoPoints, dict(radii=rr.Radius.ui_points(5.0), colors=rgba(m.color)),
+                             f"A_{m.name}, the aim point of method {m.name} ({m.label})") for m in drawn}
+    for name in PREDICTED:
+        color = rgba(aiming.get(name).color, PREDICTED_ALPHA)
+        out[f"predicted/{name}"] = (rr.GeoPoints, dict(radii=rr.Radius.ui_points(5.0), colors=color),
+                                    f"predicted surfacing flying towards A_{name}")
+    return out | OTHER_KINDS
 
 
 def _hex(rgba) -> str:
     return "#" + "".join(f"{c:02x}" for c in rgba[:3])
 
 
-def _log_styles(rec: rr.RecordingStream, root: str) -> int:
+def _log_styles(rec: rr.RecordingStream, root: str, drawn: tuple[AimingMethod, ...]) -> int:
     """Colours and sizes of every kind, once (static), and the legend that names them."""
-    for entity, (archetype, style, _) in KINDS.items():
+    every = kinds(drawn)
+    for entity, (archetype, style, _) in every.items():
         rec.log(f"{root}/{entity}", archetype.from_fields(**style), static=True)
     rows = [("gps", "first good GPS fix of each surfacing", COLORS["gps"]),
             ("waypoints", "goal waypoints W", COLORS["waypoint"])]
-    rows += [(e, text, style["colors"]) for e, (_, style, text) in KINDS.items()]
+    rows += [(e, text, style["colors"]) for e, (_, style, text) in every.items()]
     text = "| colour | entity | what |\n|---|---|---|\n" + "\n".join(
         f"| <span style='color:{_hex(c)}'>&#9632;</span> {_hex(c)} | `{e}` | {t} |" for e, t, c in rows)
     rec.log(f"{root}/legend", rr.TextDocument(text, media_type=rr.MediaType.MARKDOWN), static=True)
-    return len(KINDS) + 1
+    return len(every) + 1
 
 
 def _log_segments(rec: rr.RecordingStream, inp: MissionInputs, g: MissionGeometry, root: str, lo: int, hi: int,
                   times: tuple[np.ndarray, np.ndarray]) -> int:
-    """Replay rows lo:hi, one ``send_columns`` per kind: aims, predictions, legs, UKF ellipses and
-    ellipsoids, paths, currents (at the dive start) and actual surfacings (at the surfacing).
-    Each row is stamped on both timelines; the segment is the ``segment`` timeline."""
+    """Replay rows lo:hi, one ``send_columns`` per kind: each method's aims, predictions, legs,
+    UKF ellipses and ellipsoids, paths, currents (at the dive start) and actual surfacings (at the
+    surfacing). Each row is stamped on both timelines; the segment is the ``segment`` timeline."""
     r = inp.replay.iloc[lo:hi]
     seq = r["segment_id"].to_numpy()
     start, end = times[0][lo:hi], times[1][lo:hi]
@@ -206,10 +232,13 @@ def _log_segments(rec: rr.RecordingStream, inp: MissionInputs, g: MissionGeometr
         return int(ok.sum())
 
     n = 0
-    for entity, x in (("aim/glider", "aim_glider"), ("aim/ocean", "aim_ocean"),
-                      ("predicted/glider", "pred_glider"), ("predicted/ocean", "pred_ocean")):
-        ok = _ok(col[f"{x}_lat_deg"], col[f"{x}_lon_deg"])
-        n += send(entity, ok, rr.GeoPoints.columns(positions=_latlon(col[f"{x}_lat_deg"], col[f"{x}_lon_deg"])[ok]))
+    for method, lat, lon in g.aims:
+        ok = _ok(lat[lo:hi], lon[lo:hi])
+        n += send(f"aim/{method.name}", ok, rr.GeoPoints.columns(positions=_latlon(lat[lo:hi], lon[lo:hi])[ok]))
+    for name in PREDICTED:
+        lat, lon = col[f"pred_{name}_lat_deg"], col[f"pred_{name}_lon_deg"]
+        ok = _ok(lat, lon)
+        n += send(f"predicted/{name}", ok, rr.GeoPoints.columns(positions=_latlon(lat, lon)[ok]))
     ok = _ok(col["end_lat_deg"], col["end_lon_deg"])
     n += send("surfacing", ok, rr.GeoPoints.columns(positions=_latlon(col["end_lat_deg"], col["end_lon_deg"])[ok]),
               at=end)
@@ -255,7 +284,8 @@ def write_rrd(inp: MissionInputs, geom: MissionGeometry, path: Path) -> Written:
         try:
             rec.send_recording_name(f"{inp.deployment} / {inp.mission}")
             times = utc_ns(inp.replay["start_time_utc"]), utc_ns(inp.replay["end_time_utc"])
-            n = _log_static(rec, inp, root) + _log_styles(rec, root) + _log_fixes(rec, inp, root)
+            drawn = tuple(m for m, _, _ in geom.aims)
+            n = _log_static(rec, inp, root) + _log_styles(rec, root, drawn) + _log_fixes(rec, inp, root)
             n += _log_segment_series(rec, inp, geom, root)
             for start in range(0, len(inp.replay), CHUNK_SEGMENTS):
                 stop = min(start + CHUNK_SEGMENTS, len(inp.replay))

@@ -1,4 +1,4 @@
-"""A realistic synthetic replay output (REPLAY + TRACKS + SURFACINGS) for exercising the export.
+"""A realistic synthetic replay output (REPLAY + TRACKS + SURFACINGS, optionally AIMS) for exercising the export.
 
 The tests and ``bench/export.py`` use it to write missions of any length without running the
 ingest and replay stages; every row is labelled ``ocean_synthetic = True``. Geometry is
@@ -17,7 +17,7 @@ from pipeline import geo
 from pipeline.io import write_table
 from pipeline.glider.flight import sawtooth_depth_m
 from pipeline.layout import DeploymentLayout
-from pipeline.schema import REPLAY, SURFACINGS, TRACKS
+from pipeline.schema import AIMS, REPLAY, SURFACINGS, TRACKS
 
 SPEED_MPS = 0.75 / 3.6
 PITCH_DEG = 26.0
@@ -153,12 +153,44 @@ def synthetic_mission(n_segments: int = 12, *, deployment: str = "demo", glider:
     return replay, tracks, surf
 
 
-def write_synthetic(deployment_dir: Path, n_segments: int = 12, **kwargs) -> str:
-    """Write a synthetic mission's replay outputs under ``deployment_dir``; returns the mission id."""
+def synthetic_aims(replay: pd.DataFrame) -> pd.DataFrame:
+    """AIMS rows of every registered aiming method for synthetic ``replay`` rows: ``glider`` and
+    ``ocean`` at their REPLAY aims, the k-th other method at W minus (1 - k/10) of the drift
+    W - A_glider, each realised miss its aim's distance from A_glider (the synthetic current is
+    the glider's estimate)."""
+    from pipeline.aiming import methods
+
+    la, lo = replay["start_lat_deg"].to_numpy(float), replay["start_lon_deg"].to_numpy(float)
+    wa, wo = replay["wpt_lat_deg"].to_numpy(float), replay["wpt_lon_deg"].to_numpy(float)
+    ga, go = replay["aim_glider_lat_deg"].to_numpy(float), replay["aim_glider_lon_deg"].to_numpy(float)
+    de, dn = geo.enu(wa, wo, ga, go)
+    frames = []
+    for k, m in enumerate(methods()):
+        if m.name in ("glider", "ocean"):
+            lat, lon = replay[f"aim_{m.name}_lat_deg"].to_numpy(float), replay[f"aim_{m.name}_lon_deg"].to_numpy(float)
+        else:
+            lat, lon = geo.offset(wa, wo, (1.0 - k / 10.0) * de, (1.0 - k / 10.0) * dn)
+        rng, brg = geo.inverse(la, lo, lat, lon)
+        nan = np.full(len(replay), np.nan)
+        frames.append(pd.DataFrame({
+            **{c: replay[c].to_numpy() for c in ("deployment", "glider", "mission", "segment_id")},
+            "method": m.name, "status": "ok", "aim_lat_deg": lat, "aim_lon_deg": lon, "range_m": rng, "bearing_deg": brg,
+            "flight_time_s": rng / SPEED_MPS, "speed_mps": SPEED_MPS, "forecast_vx_mps": replay["water_vx_mps"],
+            "forecast_vy_mps": replay["water_vy_mps"], "pred_lat_deg": nan, "pred_lon_deg": nan,
+            "flights": np.zeros(len(replay), np.int32), "realised_lat_deg": nan, "realised_lon_deg": nan,
+            "realised_miss_m": geo.inverse(lat, lon, ga, go)[0]}))
+    return pd.concat(frames, ignore_index=True)[AIMS.names]
+
+
+def write_synthetic(deployment_dir: Path, n_segments: int = 12, *, aims: bool = False, **kwargs) -> str:
+    """Write a synthetic mission's replay outputs under ``deployment_dir`` (with its AIMS rows
+    of every registered method when ``aims``); returns the mission id."""
     replay, tracks, surf = synthetic_mission(n_segments, deployment=Path(deployment_dir).name, **kwargs)
     mission = str(replay["mission"].iloc[0])
     layout = DeploymentLayout(deployment_dir)
     write_table(replay, layout.replay(mission), REPLAY.schema)
+    if aims:
+        write_table(synthetic_aims(replay), layout.aims(mission), AIMS.schema)
     write_table(tracks, layout.tracks(mission), TRACKS.schema)
     write_table(surf, layout.table(SURFACINGS), SURFACINGS.schema)
     return mission

@@ -57,7 +57,7 @@ def report(deployment_dir: Path, noise: UkfNoise = UkfNoise()) -> list[Path]:
     aims = pd.concat([read_table(p) for p in aim_files], ignore_index=True) if aim_files else None
     stats = tables(replay_df, aims)
     paths = write_tables(stats, layout.reports_dir, sources, replay_df)
-    paths += figures(replay_df, tracks, layout.figures_dir)
+    paths += figures(replay_df, tracks, layout.figures_dir, aims)
     paths += list(ukf_figures(layout.figures_dir, noise))
     paths += write_html(deployment_dir, replay_df, stats, sources)  # after the figures it shows
     return paths

@@ -1,6 +1,7 @@
 """Figures of the report (matplotlib, Agg backend): a map per mission (with the GSHHS coastline
-of :mod:`pipeline.reports.coast`), histograms of the Tables 1-3 differences, and the surfacing
-error against the segment length. Every title says "(synthetic)" when the ocean input was."""
+of :mod:`pipeline.reports.coast` and every registered aiming method's aim points, in its
+registered colour), histograms of the Tables 1-3 differences, and the surfacing error against the
+segment length. Every title says "(synthetic)" when the ocean input was."""
 
 from __future__ import annotations
 
@@ -13,7 +14,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from pipeline import geo  # noqa: E402
+from pipeline import aiming, geo  # noqa: E402
+from pipeline.aiming.points import aim_points  # noqa: E402
 from pipeline.export.frames import ellipse_polygon  # noqa: E402
 from pipeline.reports import coast  # noqa: E402
 from pipeline.reports.firmware import dr_error_figure  # noqa: E402
@@ -21,6 +23,11 @@ from pipeline.reports.png import content_key, save_png, up_to_date  # noqa: E402
 from pipeline.reports.tables import SURFACING, TABLES, differences, exclusions  # noqa: E402
 
 DPI = 110
+#: map markers of the aim points: the paper's two keep theirs, the other methods take the rest in turn
+AIM_MARKERS = {"glider": "^", "ocean": "v"}
+OTHER_MARKERS = ("o", "s", "D", "P", "X", "<", ">", "h")
+#: the UKF ellipses' colour (one no registered method uses)
+ELLIPSE_COLOR = "tab:pink"
 
 
 def _keyed(path: Path, key: str, draw) -> Path:
@@ -30,10 +37,13 @@ def _keyed(path: Path, key: str, draw) -> Path:
     return path
 
 
-def _box(rows: pd.DataFrame, tracks: pd.DataFrame | None) -> tuple[float, float, float, float]:
-    """(west, south, east, north) of everything a mission map draws, with a 10 % margin."""
+def _box(rows: pd.DataFrame, tracks: pd.DataFrame | None, layers: list[tuple] = ()) -> tuple[float, float, float, float]:
+    """(west, south, east, north) of everything a mission map draws (its rows' positions, the
+    tracks, the (lon, lat, ...) ``layers``), with a 10 % margin."""
     lons = [rows[c].to_numpy(float) for c in rows.columns if c.endswith("_lon_deg")]
     lats = [rows[c].to_numpy(float) for c in rows.columns if c.endswith("_lat_deg")]
+    lons += [np.asarray(layer[0], float) for layer in layers]
+    lats += [np.asarray(layer[1], float) for layer in layers]
     if tracks is not None and len(tracks):
         lons.append(tracks["lon_deg"].to_numpy(float))
         lats.append(tracks["lat_deg"].to_numpy(float))
@@ -102,15 +112,30 @@ def _coastline(ax, box: tuple[float, float, float, float]) -> str:
     return f"open sea: no coastline in this box ({where}, {coast.SOURCE})"
 
 
-def mission_map(rows: pd.DataFrame, tracks: pd.DataFrame | None):
-    """Map of one mission: GSHHS coastline, fixes, waypoints, both aim points, predicted
-    surfacings with the UKF 3-sigma ellipses, replayed tracks and a scale bar.
+def _aim_layers(rows: pd.DataFrame, aims: pd.DataFrame | None) -> list[tuple]:
+    """(lon, lat, marker, colour, label, size) of each registered method's aim points (one layer
+    per method, labelled ``A_<method>``), then the replay's predicted surfacings and W."""
+    layers, others = [], iter(OTHER_MARKERS * 8)
+    for method, lat, lon in aim_points(rows, aims):
+        marker = AIM_MARKERS.get(method.name) or next(others)
+        layers.append((lon, lat, marker, method.color, f"A_{method.name}", 30))
+    for name, marker in (("glider", "x"), ("ocean", "+")):
+        layers.append((rows[f"pred_{name}_lon_deg"], rows[f"pred_{name}_lat_deg"], marker, aiming.get(name).color,
+                       f"predicted surfacing (A_{name})", 30))
+    return layers + [(rows["wpt_lon_deg"], rows["wpt_lat_deg"], "*", "tab:red", "waypoint W", 90)]
+
+
+def mission_map(rows: pd.DataFrame, tracks: pd.DataFrame | None, aims: pd.DataFrame | None = None):
+    """Map of one mission: GSHHS coastline, fixes, waypoints, the aim points of every registered
+    method (the replay's ``glider`` and ``ocean``, the others from their ``aims`` rows, AIMS),
+    predicted surfacings with the UKF 3-sigma ellipses, replayed tracks and a scale bar.
 
     Longitude is scaled by cos(latitude) so that distances are true in both directions (at the
     map's median latitude: a local equidistant map).
     """
     fig, ax = plt.subplots(figsize=(11, 7), layout="constrained")
-    box = _with_coast(_box(rows, tracks))
+    layers = _aim_layers(rows, aims)
+    box = _with_coast(_box(rows, tracks, layers))
     if tracks is not None and len(tracks):
         for i, (_, tr) in enumerate(tracks.groupby("segment_id")):
             ax.plot(tr["lon_deg"], tr["lat_deg"], color="0.7", lw=0.6, zorder=1,
@@ -126,15 +151,10 @@ def mission_map(rows: pd.DataFrame, tracks: pd.DataFrame | None):
         elat, elon = ellipse_polygon(r["pred_ocean_lat_deg"], r["pred_ocean_lon_deg"], r["ukf_semi_major_m"],
                                      r["ukf_semi_minor_m"], r["ukf_orientation_deg"])
         for i in range(len(elat)):
-            ax.plot(elon[i], elat[i], color="tab:orange", lw=0.7, alpha=0.8, zorder=2.5,
+            ax.plot(elon[i], elat[i], color=ELLIPSE_COLOR, lw=0.7, alpha=0.8, zorder=2.5,
                     label="UKF 3-sigma ellipse at the predicted surfacing (A_ocean)" if i == 0 else None)
-    layers = (("aim_glider_lon_deg", "aim_glider_lat_deg", "^", "tab:blue", "A_glider", 30),
-              ("aim_ocean_lon_deg", "aim_ocean_lat_deg", "v", "tab:green", "A_ocean", 30),
-              ("pred_glider_lon_deg", "pred_glider_lat_deg", "x", "tab:blue", "predicted surfacing (A_glider)", 30),
-              ("pred_ocean_lon_deg", "pred_ocean_lat_deg", "+", "tab:green", "predicted surfacing (A_ocean)", 30),
-              ("wpt_lon_deg", "wpt_lat_deg", "*", "tab:red", "waypoint W", 90))
     for lon, lat, marker, color, label, size in layers:
-        ax.scatter(rows[lon], rows[lat], marker=marker, color=color, s=size, label=label, zorder=3, alpha=0.8)
+        ax.scatter(lon, lat, marker=marker, color=color, s=size, label=label, zorder=3, alpha=0.8)
     why = _coastline(ax, box)
     ax.set_xlim(box[0], box[2])
     ax.set_ylim(box[1], box[3])
@@ -194,16 +214,20 @@ def surfacing_error(replay_df: pd.DataFrame):
     return fig
 
 
-def figures(replay_df: pd.DataFrame, tracks: dict[str, pd.DataFrame], out_dir: Path) -> list[Path]:
-    """Write ``map_<mission>.png``, ``histograms.png``, ``surfacing_error.png`` and ``dr_error.png``
-    into ``out_dir``."""
+def figures(replay_df: pd.DataFrame, tracks: dict[str, pd.DataFrame], out_dir: Path,
+            aims: pd.DataFrame | None = None) -> list[Path]:
+    """Write ``map_<mission>.png`` (with the aim points of every registered method that has
+    ``aims`` rows, AIMS), ``histograms.png``, ``surfacing_error.png`` and ``dr_error.png`` into
+    ``out_dir``."""
     out_dir = Path(out_dir)
     paths = []
     for mission, rows in replay_df.groupby("mission", sort=True):  # an unchanged mission keeps its map
         track = tracks.get(str(mission))
+        own = aims[aims["mission"] == mission] if aims is not None else None
         path = out_dir / f"map_{mission}.png"
-        key = content_key(path.name, rows, track if track is not None else "no track")
-        paths.append(_keyed(path, key, lambda: mission_map(rows, track)))
+        key = content_key(path.name, rows, track if track is not None else "no track",
+                          own if own is not None else "no aims", [(m.name, m.color) for m in aiming.methods()])
+        paths.append(_keyed(path, key, lambda: mission_map(rows, track, own)))
     key = content_key("deployment", replay_df)
     paths.append(_keyed(out_dir / "histograms.png", key, lambda: histograms(replay_df)))
     paths.append(_keyed(out_dir / "surfacing_error.png", key, lambda: surfacing_error(replay_df)))

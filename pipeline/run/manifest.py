@@ -38,8 +38,8 @@ STAGE_CODE: dict[str, tuple[str, ...]] = {
     "forecast": ("aiming",),
     "fetch": ("ocean",),
     "replay": ("replay", "ocean", "glider", "aiming"),
-    "report": ("reports", "replay"),
-    "export": ("export",),
+    "report": ("reports", "replay", "aiming"),
+    "export": ("export", "aiming"),
     "og1": ("export",),
     "verify": ("export",),
 }

@@ -6,14 +6,20 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 import pytest
+from mcap.reader import make_reader
 
 from pipeline import aiming
 from pipeline.aiming.base import AimingMethod, constant_current
 from pipeline.aiming.stage import forecast_frame
-from pipeline.io import read_table
+from pipeline.export import export
+from pipeline.io import read_table, write_table
+from pipeline.layout import DeploymentLayout
 from pipeline.ocean.zoo import UniformCurrent
 from pipeline.replay import replay
 from pipeline.reports import report
+from pipeline.reports.figures import mission_map
+from pipeline.schema import SURFACINGS, empty_frame
+from tests.export.conftest import rrd_tables
 
 
 @pytest.fixture
@@ -40,6 +46,26 @@ def test_a_registered_method_is_in_every_output(tmp_path, factories, toy):
     csv = pd.read_csv(dep / "reports" / "tables.csv")
     assert (csv["statistic"] == "toy:median_realised_miss_m").any()
     assert "| toy |" in (dep / "reports" / "tables.md").read_text()
+    # the report's map draws its aim points, in its colour, under its own legend entry
+    rows = read_table(dep / "replay" / "g-2016-253-0.parquet")
+    fig = mission_map(rows, read_table(dep / "tracks" / "g-2016-253-0.parquet"), aims)
+    ax = fig.axes[0]
+    legend = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert {f"A_{m.name}" for m in aiming.methods()} <= set(legend) and "A_toy" in legend
+    (toy_layer,) = [c for c in ax.collections if c.get_label() == "A_toy"]
+    np.testing.assert_allclose(toy_layer.get_offsets()[:, 1], seg["wpt_lat_deg"].to_numpy(), atol=1e-9)
+    np.testing.assert_allclose(toy_layer.get_facecolor()[0][:3], 0.0)  # black, as registered
+    # the replays: an entity aim/toy (one row per segment) and an MCAP channel /aim/toy
+    write_table(empty_frame(SURFACINGS), DeploymentLayout(dep).table(SURFACINGS), SURFACINGS.schema)  # no fixes
+    rrd, mcap = export(dep)
+    entities = rrd_tables(rrd)
+    assert entities["/mission/g-2016-253-0/aim/toy"].num_rows == len(seg)
+    assert {f"/mission/g-2016-253-0/aim/{m.name}" for m in aiming.methods()} <= set(entities)
+    with open(mcap, "rb") as fh:
+        summary = make_reader(fh).get_summary()
+    counts = {summary.channels[k].topic: v for k, v in summary.statistics.channel_message_counts.items()}
+    assert counts["/aim/toy"] == len(seg)
+    assert "/aim/toy" in (dep / "replays" / "foxglove_layout.json").read_text()
 
 
 def test_oracle_and_persistence_are_exact_in_the_realised_current(tmp_path, factories):
