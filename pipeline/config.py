@@ -111,6 +111,35 @@ class ReplayParams:
         return asdict(self)
 
 
+@dataclass(frozen=True)
+class ReportParams:
+    """What the report adds to the paper's tables (catalog ``[report]``).
+
+    ``pairs``: pairs (a, b) of registered aiming methods (``pipeline.aiming``); ``tables.csv``
+    holds, for each, the statistics Tables 1-3 hold, of L to A_a against L to A_b (table
+    ``pair:<a>:<b>``, ``docs/statistics.md``).
+    """
+
+    pairs: tuple[tuple[str, str], ...] = ()
+
+    def __post_init__(self) -> None:
+        if not self.pairs:
+            return
+        from pipeline.aiming import methods  # the registry imports this module
+
+        names = [m.name for m in methods()]
+        for i, pair in enumerate(self.pairs):
+            if len(pair) != 2 or pair[0] == pair[1]:
+                raise ConfigError(f"report.pairs[{i}]: expected two different method names, got {list(pair)!r}")
+            for name in pair:
+                if name not in names:
+                    raise ConfigError(f"report.pairs[{i}]: {name!r} is no registered aiming method; use one of "
+                                      f"{', '.join(names)} (or register it in pipeline.aiming)")
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"pairs": [list(p) for p in self.pairs]}
+
+
 #: keys of a synthetic source's options (``[ocean.synthetic]``): the field (pipeline.ocean.zoo
 #: ``from_options``), how far the generated box and times reach beyond the mission's, and the
 #: ROMS generator's grid options (pipeline.ocean.generator ``write_roms``)

@@ -375,7 +375,8 @@ REPORT_TABLES = Table(
     "(docs/statistics.md).",
     (
         Col("scope", STR, "", "mission id, or 'deployment'"),
-        Col("table", STR, "", "table1 | table2 | table3 | surfacing_error (arrivals) | surfacing_error_<reason> | methods "
+        Col("table", STR, "", "table1 | table2 | table3 | pair:<a>:<b> (Tables 1-3's statistics for a method pair of "
+                              "[report] pairs) | surfacing_error (arrivals) | surfacing_error_<reason> | methods "
                               "(statistic <method>:<name>: realised misses, docs/aiming.md) | "
                               "heading_offset | firmware (heading controller vs c_heading; values in bearing_deg) | "
                               "dr_error (DR error vs the UKF; values in range_m: m, a ratio or a fraction as the "

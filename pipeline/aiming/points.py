@@ -55,12 +55,12 @@ def values(replay: pd.DataFrame, aims: pd.DataFrame | None, method: str, column:
 
 
 def status(replay: pd.DataFrame, aims: pd.DataFrame | None, method: str) -> np.ndarray:
-    """The method's AIMS ``status`` per replay row (:data:`NO_AIM` where it has no row; for a
-    method known only from its wide columns: ``ok`` where its aim point is finite)."""
+    """The method's AIMS ``status`` per replay row (:data:`NO_AIM` where it has no row; ``ok`` for
+    a method known only from its REPLAY columns, whose flags and values say the rest)."""
     own, at = _rows(replay, aims, method)
     if not len(own):
-        lat = values(replay, aims, method, "aim_lat_deg")
-        return np.where(np.isfinite(lat), "ok", NO_AIM).astype(object)
+        known = wide_column(method, "aim_lat_deg") in replay.columns
+        return np.full(len(replay), "ok" if known else NO_AIM, dtype=object)
     out = np.full(len(replay), NO_AIM, dtype=object)
     out[at >= 0] = own["status"].to_numpy(object)[at[at >= 0]]
     return out

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from pipeline.config import UkfNoise
+from pipeline.config import ReportParams, UkfNoise
 from pipeline.errors import ReplayError
 from pipeline.io import read_table
 from pipeline.layout import DeploymentLayout
@@ -19,14 +19,15 @@ log = get_logger(__name__)
 __all__ = ["report", "tables"]
 
 
-def report(deployment_dir: Path, noise: UkfNoise = UkfNoise()) -> list[Path]:
+def report(deployment_dir: Path, noise: UkfNoise = UkfNoise(), params: ReportParams = ReportParams()) -> list[Path]:
     """Tables and figures of every replayed mission of a deployment.
 
     Reads ``DIR/<dep>/replay/<mission>.parquet`` (+ ``tracks/<mission>.parquet``, ``aims/``), writes
     ``DIR/<dep>/reports/tables.{csv,md,tex}``, ``reports/figures/*.png`` (with the UKF
     figures of :mod:`pipeline.reports.ukf_figures` for the deployment's UKF ``noise``) and the
     HTML pages ``reports/index.html``, ``reports/missions/<mission>.html``
-    (:mod:`pipeline.reports.html`), which link the replays of ``replays/`` that exist.
+    (:mod:`pipeline.reports.html`), which link the replays of ``replays/`` that exist. The
+    tables also hold Tables 1-3's statistics for every method pair of ``params.pairs``.
 
     Returns
     -------
@@ -55,7 +56,7 @@ def report(deployment_dir: Path, noise: UkfNoise = UkfNoise()) -> list[Path]:
                                 zip(replay_df["ocean_source"], replay_df["ocean_synthetic"]) if s})) or "none"
     aim_files = layout.parts(AIMS)
     aims = pd.concat([read_table(p) for p in aim_files], ignore_index=True) if aim_files else None
-    stats = tables(replay_df, aims)
+    stats = tables(replay_df, aims, params.pairs)
     paths = write_tables(stats, layout.reports_dir, sources, replay_df)
     paths += figures(replay_df, tracks, layout.figures_dir, aims)
     paths += list(ukf_figures(layout.figures_dir, noise))

@@ -1,4 +1,5 @@
-"""The paper's Tables 1-3 and the headline surfacing error, from the replay rows.
+"""The paper's Tables 1-3 and the headline surfacing error, from the replay rows; the same
+statistics for any pair of aiming methods a descriptor lists (``[report] pairs``).
 
 Range difference = range(L, X) - range(L, Y) (m, signed); bearing difference =
 bearing(L, X) - bearing(L, Y) wrapped to [-180, 180) (deg). See ``docs/statistics.md``.
@@ -12,6 +13,7 @@ import numpy as np
 import pandas as pd
 
 from pipeline import geo
+from pipeline.aiming.points import status, values
 from pipeline.io import atomic_path
 from pipeline.reports.firmware import dr_error_rows, firmware_rows
 from pipeline.reports.firmware import markdown as firmware_markdown
@@ -66,6 +68,31 @@ def exclusions(replay_df: pd.DataFrame, quantities: tuple[str, ...]) -> pd.Serie
     return reason.astype(object)
 
 
+def pair_table(a: str, b: str) -> str:
+    """The ``table`` name of the pair of methods (a, b): ``pair:<a>:<b>``."""
+    return f"pair:{a}:{b}"
+
+
+def pair_differences(replay_df: pd.DataFrame, aims: pd.DataFrame | None, a: str,
+                     b: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Range (m) and wrapped bearing (deg) differences A_a - A_b per replay row, as Tables 1-3
+    compute them, and why each row is left out ('' = included).
+
+    A method's range and bearing from L are its REPLAY columns where the replay has them
+    (``glider``, ``ocean``), else its AIMS rows (:mod:`pipeline.aiming.points`). A row is left out
+    for the flags that exclude it from every table (no dive, no L, no W, W out of reach), for the
+    paper methods' own flags (as in Tables 1-3), then where a method did not aim:
+    ``<method>_<status>`` (``tidal_no_forecast``, ``glider_no_solution``, ``toy_no_aim``, ...).
+    """
+    rng = values(replay_df, aims, a, "range_m") - values(replay_df, aims, b, "range_m")
+    brg = geo.wrap180(values(replay_df, aims, a, "bearing_deg") - values(replay_df, aims, b, "bearing_deg"))
+    reason = exclusions(replay_df, ("wpt",) + tuple(m for m in (a, b) if m in _EXCLUDE)).to_numpy(object)
+    for m in (a, b):
+        st = status(replay_df, aims, m)
+        reason = np.where((reason == "") & (st != "ok"), np.char.add(f"{m}_", st.astype(str)), reason).astype(object)
+    return rng, brg, reason
+
+
 def surface_reasons(replay_df: pd.DataFrame) -> np.ndarray:
     """Why the glider surfaced at the end of each segment (``unknown`` where not known)."""
     if "surface_reason" not in replay_df:
@@ -81,6 +108,23 @@ def _stats(values: np.ndarray) -> dict[str, float]:
             "mean": float(v.mean()), "std": float(v.std(ddof=1)) if v.size > 1 else np.nan}
 
 
+def _difference_rows(scope: str, table: str, rng: np.ndarray, brg: np.ndarray, reason: np.ndarray) -> list[dict]:
+    """The statistics of Tables 1-3 of one table's differences over the rows without a ``reason``."""
+    reason = np.where((reason == "") & ~(np.isfinite(rng) & np.isfinite(brg)), "not_finite", reason)
+    keep = reason == ""
+    sr, sb = _stats(rng[keep]), _stats(brg[keep])
+    rows = [dict(scope=scope, table=table, statistic=s, range_m=sr[s], bearing_deg=sb[s]) for s in STATISTICS]
+    rows.append(dict(scope=scope, table=table, statistic="n", range_m=float(keep.sum()), bearing_deg=float(keep.sum())))
+    for why, count in pd.Series(reason[~keep]).value_counts().sort_index().items():
+        rows.append(dict(scope=scope, table=table, statistic=f"excluded_{why}", range_m=float(count),
+                         bearing_deg=float(count)))
+    return rows
+
+
+def _pair_rows(scope: str, df: pd.DataFrame, aims: pd.DataFrame | None, pairs) -> list[dict]:
+    return [row for a, b in pairs for row in _difference_rows(scope, pair_table(a, b), *pair_differences(df, aims, a, b))]
+
+
 def _scope_rows(scope: str, df: pd.DataFrame) -> list[dict]:
     rows = []
 
@@ -88,16 +132,7 @@ def _scope_rows(scope: str, df: pd.DataFrame) -> list[dict]:
         rows.append(dict(scope=scope, table=table, statistic=statistic, range_m=range_m, bearing_deg=bearing_deg))
 
     for table, (x, y, _) in TABLES.items():
-        rng, brg = differences(df, table)
-        reason = exclusions(df, (x, y)).to_numpy(object)
-        reason = np.where((reason == "") & ~(np.isfinite(rng) & np.isfinite(brg)), "not_finite", reason)
-        keep = reason == ""
-        sr, sb = _stats(rng[keep]), _stats(brg[keep])
-        for s in STATISTICS:
-            add(table, s, sr[s], sb[s])
-        add(table, "n", float(keep.sum()), float(keep.sum()))
-        for why, count in pd.Series(reason[~keep]).value_counts().sort_index().items():
-            add(table, f"excluded_{why}", float(count), float(count))
+        rows += _difference_rows(scope, table, *differences(df, table), exclusions(df, (x, y)).to_numpy(object))
     err = df["actual_error_m"].to_numpy(float)
     length_km = df["range_wpt_m"].to_numpy(float) / 1000.0
     flagged = exclusions(df, (SURFACING,)).to_numpy(object)
@@ -131,7 +166,8 @@ def _scope_rows(scope: str, df: pd.DataFrame) -> list[dict]:
     return rows + firmware_rows(scope, df) + dr_error_rows(scope, df)
 
 
-def tables(replay_df: pd.DataFrame, aims: pd.DataFrame | None = None) -> pd.DataFrame:
+def tables(replay_df: pd.DataFrame, aims: pd.DataFrame | None = None,
+           pairs: tuple[tuple[str, str], ...] = ()) -> pd.DataFrame:
     """Statistics of Tables 1-3 and the surfacing error, per mission and for the deployment.
 
     Parameters
@@ -139,21 +175,25 @@ def tables(replay_df: pd.DataFrame, aims: pd.DataFrame | None = None) -> pd.Data
     replay_df : pandas.DataFrame
         Rows of schema REPLAY (one or more missions).
     aims : pandas.DataFrame, optional
-        Rows of schema AIMS, for table ``methods`` (:mod:`pipeline.reports.methods`).
+        Rows of schema AIMS, for table ``methods`` (:mod:`pipeline.reports.methods`) and the pairs.
+    pairs : tuple of (str, str)
+        Pairs (a, b) of registered aiming methods: table ``pair:<a>:<b>`` holds the statistics of
+        Tables 1-3 for L to A_a against L to A_b (:func:`pair_differences`).
 
     Returns
     -------
     pandas.DataFrame
         Columns ``scope`` ("deployment" or the mission id), ``table`` (table1, table2, table3,
-        surfacing_error, heading_offset), ``statistic`` (median, min, max, mean, std, n,
+        pair:<a>:<b>, surfacing_error, heading_offset, ...), ``statistic`` (median, min, max, mean, std, n,
         excluded_<reason>; for the surfacing error also <stat>_per_km and n_segments),
         ``range_m`` (m; m per km for *_per_km; a count for n / excluded_*; NaN for the heading
         offset), ``bearing_deg`` (deg; a count for n / excluded_*; NaN for the surfacing error).
     """
     miss = scored(aims, replay_df) if aims is not None else pd.DataFrame()
-    rows = _scope_rows("deployment", replay_df) + method_rows("deployment", miss)
+    rows = _scope_rows("deployment", replay_df) + _pair_rows("deployment", replay_df, aims, pairs)
+    rows += method_rows("deployment", miss)
     for mission, df in replay_df.groupby("mission", sort=True):
-        rows += _scope_rows(str(mission), df)
+        rows += _scope_rows(str(mission), df) + _pair_rows(str(mission), df, aims, pairs)
         if len(miss):
             rows += method_rows(str(mission), miss.xs(mission, level="mission", drop_level=False)
                                 if mission in miss.index.get_level_values("mission") else miss.iloc[:0])
@@ -164,18 +204,24 @@ def _fmt(x: float, digits: int) -> str:
     return "" if not np.isfinite(x) else (f"{x:.0f}" if float(x).is_integer() and abs(x) >= 1000 else f"{x:.{digits}f}")
 
 
+def _difference_tables(stats: pd.DataFrame) -> list[str]:
+    """Tables 1-3, then the method pairs the statistics hold."""
+    return list(TABLES) + [t for t in dict.fromkeys(stats["table"]) if str(t).startswith("pair:")]
+
+
 def _grid(stats: pd.DataFrame, scope: str) -> tuple[list[str], list[list[str]]]:
     """One scope as a header + rows grid: statistics down, each table's range and bearing across."""
     s = stats[stats["scope"] == scope]
     header = ["statistic"]
-    for t in TABLES:
+    shown = _difference_tables(stats)
+    for t in shown:
         header += [f"{t} range (m)", f"{t} bearing (deg)"]
     header += ["surfacing error (m)", "per km (m/km)", "heading offset (deg)"]
     names = list(STATISTICS) + ["n"] + sorted({x for x in s["statistic"] if x.startswith("excluded_")})
     body = []
     for name in names:
         row = [name]
-        for t in TABLES:
+        for t in shown:
             hit = s[(s["table"] == t) & (s["statistic"] == name)]
             digits = 0 if name == "n" or name.startswith("excluded_") else 2
             row += [_fmt(hit["range_m"].iloc[0], digits) if len(hit) else "",
@@ -205,6 +251,8 @@ def to_markdown(stats: pd.DataFrame, sources: str, replay_df: pd.DataFrame | Non
     out = ["# Aiming replay: Tables 1-3", "",
            "Range difference = range(L, X) - range(L, Y) (m); bearing difference wrapped to [-180, 180) deg.",
            "; ".join(f"{k}: {v[2].split(': ')[1]}" for k, v in TABLES.items()) + ".",
+           *[f"{t}: L to A_{t.split(':')[1]} against L to A_{t.split(':')[2]}, the same statistics over the dives "
+             "both methods aimed." for t in _difference_tables(stats)[len(TABLES):]],
            "Surfacing error = |first fix after surfacing - W|, over the dives that surfaced because they "
            "arrived (surface_reason = waypoint); the dives that surfaced for another reason (timer, yo count, ...) "
            f"are summarised apart: their error says nothing about navigation. Ocean source: {sources}.", ""]

@@ -21,6 +21,8 @@ Keys (relative paths resolve against the descriptor's directory)::
     path = "..."
     [replay]                           # pipeline.config.ReplayParams fields
     [ukf]                              # pipeline.config.UkfNoise fields
+    [report]                           # pipeline.config.ReportParams fields
+    pairs = [["tidal", "glider"]]      #   Tables 1-3's statistics for these registered aiming methods
 
 Paths: what is read (archive, cache_dirs, ocean files, scenario) may lie anywhere the user names
 (absolute, or relative to the descriptor). Only writes are confined: ``output`` under the
@@ -43,7 +45,7 @@ from pathlib import Path
 from typing import Any, get_args
 
 from pipeline import PROJECT_ROOT
-from pipeline.config import SYNTHETIC_KEYS, OceanSourceSpec, ReplayParams, UkfNoise
+from pipeline.config import SYNTHETIC_KEYS, OceanSourceSpec, ReplayParams, ReportParams, UkfNoise
 from pipeline.errors import ConfigError
 from pipeline.layout import DeploymentLayout
 from pipeline.types import OceanKind, OceanLocation
@@ -51,7 +53,7 @@ from pipeline.types import OceanKind, OceanLocation
 #: the folder holding ``pipeline/``: the project checkout when the package runs from one
 ROOT = PROJECT_ROOT
 TOP_KEYS = ("name", "description", "gliders", "archive", "cache_dirs", "output", "ocean_cache_dir",
-            "simulate", "ocean", "replay", "ukf")
+            "simulate", "ocean", "replay", "ukf", "report")
 _NAME = re.compile(r"^[A-Za-z0-9_.-]+$")
 
 
@@ -82,6 +84,7 @@ class Deployment:
     archive: tuple[Path, ...]
     ocean: OceanSourceSpec
     replay: ReplayParams = field(default_factory=ReplayParams)
+    report: ReportParams = field(default_factory=ReportParams)
     gliders: tuple[str, ...] = ()
     cache_dirs: tuple[Path, ...] = ()
     output_dir: Path = field(default_factory=lambda: default_output())
@@ -253,6 +256,24 @@ def _simulate(ctx: _Ctx, table: Any) -> SimulateSpec:
     return SimulateSpec(scenario=path.stem, scenario_path=path, seed=seed)
 
 
+def _report(ctx: _Ctx, table: Any) -> ReportParams:
+    """``[report]``: ``pairs``, a list of [a, b] lists of registered aiming method names."""
+    if not isinstance(table, dict):
+        raise ctx.fail("report", f"expected a table [report], got {table!r}")
+    ctx.unknown("report.", table, ("pairs",))
+    pairs = table.get("pairs", [])
+    if not isinstance(pairs, list):
+        raise ctx.fail("report.pairs", f"expected a list of [method, method] pairs, got {pairs!r}")
+    for i, pair in enumerate(pairs):
+        if not (isinstance(pair, list) and len(pair) == 2 and all(isinstance(m, str) and m for m in pair)):
+            raise ctx.fail(f"report.pairs[{i}]", f"expected a pair of method names like [\"tidal\", \"glider\"], "
+                                                 f"got {pair!r}")
+    try:
+        return ReportParams(pairs=tuple((a, b) for a, b in pairs))
+    except ConfigError as exc:
+        raise ConfigError(f"{ctx.path}: {exc}") from None
+
+
 def _ocean(ctx: _Ctx, table: Any, name: str, generated: Path | None) -> OceanSourceSpec:
     if table is None:
         if generated is None:
@@ -366,7 +387,7 @@ def load_descriptor(path: Path) -> Deployment:
         raise ConfigError(f"{path}: {exc}") from None
     return check_overlap(Deployment(
         name=name, descriptor=path, archive=archive, ocean=_ocean(ctx, doc.get("ocean"), name, generated),
-        replay=replay, gliders=ctx.strings("gliders", doc["gliders"]) if "gliders" in doc else (),
+        replay=replay, report=_report(ctx, doc.get("report", {})), gliders=ctx.strings("gliders", doc["gliders"]) if "gliders" in doc else (),
         cache_dirs=cache_dirs, output_dir=output, ocean_cache_dir=ocean_cache, simulate=simulate,
         description=description,
     ))

@@ -167,8 +167,8 @@ def params(stage: str, dep: Deployment) -> dict[str, Any]:
                 "flights": {"max_dive_s": dep.replay.max_dive_s, "speed_mps": dep.replay.speed_mps}}
     if stage in ("replay", "forecast"):
         return {"replay": dep.replay.to_dict()}
-    if stage == "report":  # the UKF figures
-        return {"ukf": dep.replay.to_dict()["ukf"]}
+    if stage == "report":  # the UKF figures, the method pairs of tables.csv
+        return {"ukf": dep.replay.to_dict()["ukf"], "report": dep.report.to_dict()}
     return {}
 
 
@@ -231,7 +231,7 @@ def run_deployment_stage(stage: str, dep: Deployment, sources: tuple[Path, ...] 
     elif stage == "report":
         from pipeline.reports import report
 
-        report(d, dep.replay.ukf)
+        report(d, dep.replay.ukf, dep.report)
     elif stage == "og1":
         from pipeline.export import export_og1
 

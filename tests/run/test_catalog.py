@@ -140,3 +140,29 @@ def test_ocean_templates_resolve_and_are_read_anywhere(tmp_path):
     assert load("m/scb_{time:%Y%m%d%H}.nc").ocean.path == str(tmp_path.resolve() / "m" / "scb_{time:%Y%m%d%H}.nc")
     assert load("https://h/scb_{time:%Y%m%d%H}.nc").ocean.path == "https://h/scb_{time:%Y%m%d%H}.nc"
     assert load("/etc/scb_{time:%Y%m%d%H}.nc").ocean.path == "/etc/scb_{time:%Y%m%d%H}.nc"  # read anywhere
+
+
+def test_report_pairs_map_onto_params_and_the_report_stage(tmp_path):
+    from pipeline.run.stages import params
+
+    dep = load_descriptor(_write(tmp_path, GOOD + '[report]\npairs = [["tidal", "glider"], ["fleet", "persistence"]]\n'))
+    assert dep.report.pairs == (("tidal", "glider"), ("fleet", "persistence"))
+    plain = load_descriptor(_write(tmp_path, GOOD, "plain.toml"))
+    assert plain.report.pairs == ()
+    # the report stage's parameters (its manifest key) change with the pairs: a changed list re-runs it
+    assert params("report", dep)["report"] == {"pairs": [["tidal", "glider"], ["fleet", "persistence"]]}
+    assert params("report", dep) != params("report", plain)
+
+
+@pytest.mark.parametrize("report, key, words", [
+    ('pairs = [["tidal", "glidr"]]', "report.pairs[0]", "'glidr' is no registered aiming method"),
+    ('pairs = [["tidal", "glider"], ["ocean"]]', "'report.pairs[1]'", "expected a pair of method names"),
+    ('pairs = "tidal"', "'report.pairs'", "expected a list"),
+    ('pair = []', "'report.pair'", "unknown key"),
+])
+def test_bad_report_pairs_name_file_and_key(tmp_path, report, key, words):
+    p = _write(tmp_path, GOOD + f"[report]\n{report}\n")
+    with pytest.raises(ConfigError) as err:
+        load_descriptor(p)
+    msg = str(err.value)
+    assert str(p) in msg and key in msg and words in msg, msg
