@@ -18,13 +18,16 @@ def register(sub) -> None:
                     "reports/index.html and reports/missions/<mission>.html.")
     p.add_argument("deployment_dir", type=deployment_dir, help="DIR/NAME, the deployment's output folder")
     p.add_argument("--open", action="store_true", help="open reports/index.html in the web browser afterwards")
+    p.add_argument("--pair", nargs=2, action="append", default=[], metavar=("A", "B"),
+                   help="also Tables 1-3's statistics for aiming methods A against B (repeatable; as [report] pairs)")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    from pipeline.config import ReportParams
     from pipeline.reports import report
 
-    paths = report(args.deployment_dir)
+    paths = report(args.deployment_dir, params=ReportParams(pairs=tuple((a, b) for a, b in args.pair)))
     index = (args.deployment_dir / "reports" / "index.html").resolve()
     print(f"{len(paths)} files under {args.deployment_dir / 'reports'}; open {index}")
     if args.open and not webbrowser.open(index.as_uri()):

@@ -17,7 +17,7 @@ import pandas as pd
 
 from pipeline.io import atomic_path, read_table
 from pipeline.reports.figures import synthetic_label
-from pipeline.reports.tables import HEADING, STATISTICS, SURFACING, TABLES
+from pipeline.reports.tables import HEADING, STATISTICS, SURFACING, difference_tables
 from pipeline.schema import REJECTS, SEGMENTS, SURFACINGS
 
 #: figure stem -> caption, for the deployment figures (maps are captioned per mission)
@@ -115,7 +115,16 @@ def _stat_table(stats: pd.DataFrame, scope: str, table: str) -> str:
     else:
         header = ["statistic", "range difference (m)", "bearing difference (deg)"]
         rows = [[n.replace("_", " "), value(n, "range_m"), value(n, "bearing_deg")] for n in names]
-    return _table(TABLE_CAPTIONS[table], header, rows)
+    return _table(_caption(table), header, rows)
+
+
+def _caption(table: str) -> str:
+    """The caption of a table: :data:`TABLE_CAPTIONS`, or that of a method pair ``pair:<a>:<b>``."""
+    if table in TABLE_CAPTIONS:
+        return TABLE_CAPTIONS[table]
+    _, a, b = table.split(":")
+    return (f"Method pair {a} - {b} ([report] pairs): range and bearing from L to A_{a} minus those from L to "
+            f"A_{b}, over the dives both methods aimed.")
 
 
 def _counts(values: pd.Series) -> list[list[str]]:
@@ -200,9 +209,9 @@ def _mission_page(deployment_dir: Path, mission: str, rows: pd.DataFrame, stats:
     fig = figure_dir / f"map_{mission}.png"
     if fig.is_file():
         body += ["<h2>Map</h2>", _figure(f"../figures/{fig.name}", f"Map of {mission}: GPS fixes, waypoints, "
-                                         "both aiming points, predicted surfacings, UKF 3-sigma ellipses.")]
+                                         "every aiming method's aim points, predicted surfacings, UKF 3-sigma ellipses.")]
     body += ["<h2>Segments</h2>", _segments_table(rows), "<h2>Tables 1-3</h2>"]
-    body += [_stat_table(stats, mission, t) for t in (*TABLES, SURFACING, HEADING)]
+    body += [_stat_table(stats, mission, t) for t in (*difference_tables(stats), SURFACING, HEADING)]
     return _page(f"{name}: {mission}", body)
 
 
@@ -257,7 +266,7 @@ def write_html(deployment_dir: Path, replay_df: pd.DataFrame, stats: pd.DataFram
              "Per-mission tables are on each mission's page. The same numbers: "
              '<a href="tables.csv">tables.csv</a>, <a href="tables.md">tables.md</a>, '
              '<a href="tables.tex">tables.tex</a>.</p>']
-    body += [_stat_table(stats, "deployment", t) for t in (*TABLES, SURFACING, HEADING)]
+    body += [_stat_table(stats, "deployment", t) for t in (*difference_tables(stats), SURFACING, HEADING)]
     body.append("<h2 id=figures>Figures</h2>")
     for stem, caption in CAPTIONS.items():
         if (figure_dir / f"{stem}.png").is_file():

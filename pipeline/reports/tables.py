@@ -204,7 +204,7 @@ def _fmt(x: float, digits: int) -> str:
     return "" if not np.isfinite(x) else (f"{x:.0f}" if float(x).is_integer() and abs(x) >= 1000 else f"{x:.{digits}f}")
 
 
-def _difference_tables(stats: pd.DataFrame) -> list[str]:
+def difference_tables(stats: pd.DataFrame) -> list[str]:
     """Tables 1-3, then the method pairs the statistics hold."""
     return list(TABLES) + [t for t in dict.fromkeys(stats["table"]) if str(t).startswith("pair:")]
 
@@ -213,7 +213,7 @@ def _grid(stats: pd.DataFrame, scope: str) -> tuple[list[str], list[list[str]]]:
     """One scope as a header + rows grid: statistics down, each table's range and bearing across."""
     s = stats[stats["scope"] == scope]
     header = ["statistic"]
-    shown = _difference_tables(stats)
+    shown = difference_tables(stats)
     for t in shown:
         header += [f"{t} range (m)", f"{t} bearing (deg)"]
     header += ["surfacing error (m)", "per km (m/km)", "heading offset (deg)"]
@@ -252,7 +252,7 @@ def to_markdown(stats: pd.DataFrame, sources: str, replay_df: pd.DataFrame | Non
            "Range difference = range(L, X) - range(L, Y) (m); bearing difference wrapped to [-180, 180) deg.",
            "; ".join(f"{k}: {v[2].split(': ')[1]}" for k, v in TABLES.items()) + ".",
            *[f"{t}: L to A_{t.split(':')[1]} against L to A_{t.split(':')[2]}, the same statistics over the dives "
-             "both methods aimed." for t in _difference_tables(stats)[len(TABLES):]],
+             "both methods aimed." for t in difference_tables(stats)[len(TABLES):]],
            "Surfacing error = |first fix after surfacing - W|, over the dives that surfaced because they "
            "arrived (surface_reason = waypoint); the dives that surfaced for another reason (timer, yo count, ...) "
            f"are summarised apart: their error says nothing about navigation. Ocean source: {sources}.", ""]

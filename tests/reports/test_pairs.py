@@ -9,6 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from pipeline.cli import main
 from pipeline.config import ReportParams
 from pipeline.errors import ConfigError
 from pipeline.io import write_table
@@ -74,7 +75,7 @@ def test_the_paper_pair_is_table1_and_tables_1_to_3_do_not_move():
     pd.testing.assert_frame_equal(old, new)
 
 
-def test_report_writes_the_pair_tables(tmp_path):
+def test_report_writes_the_pair_tables(tmp_path, capsys):
     dep = tmp_path / "t"
     df = _replay_rows()
     for mission, rows in df.groupby("mission"):
@@ -86,6 +87,12 @@ def test_report_writes_the_pair_tables(tmp_path):
     assert set(csv.loc[csv["table"] == "pair:tidal:glider", "scope"]) == {"deployment", "g-2016-253-0", "g-2016-260-1"}
     md = (dep / "reports" / "tables.md").read_text()
     assert "pair:tidal:glider range (m)" in md and "pair:tidal:glider: L to A_tidal against L to A_glider" in md
+    assert "Method pair tidal - glider" in (dep / "reports" / "index.html").read_text()
+    # the CLI: --pair A B, as [report] pairs; an unregistered name fails with its message
+    assert main(["report", str(dep), "--pair", "fleet", "tidal"]) == 0
+    assert "pair:fleet:tidal" in set(pd.read_csv(dep / "reports" / "tables.csv")["table"])
+    assert main(["report", str(dep), "--pair", "tidal", "tidel"]) == 2
+    assert "'tidel' is no registered aiming method" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("pairs, words", [((("tidel", "glider"),), "'tidel' is no registered aiming method"),
