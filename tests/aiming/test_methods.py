@@ -5,11 +5,9 @@ from __future__ import annotations
 
 import numpy as np
 import pandas as pd
-import pytest
 from mcap.reader import make_reader
 
 from pipeline import aiming
-from pipeline.aiming.base import AimingMethod, constant_current
 from pipeline.aiming.stage import forecast_frame
 from pipeline.export import export
 from pipeline.io import read_table, write_table
@@ -20,14 +18,6 @@ from pipeline.reports import report
 from pipeline.reports.figures import mission_map
 from pipeline.schema import SURFACINGS, empty_frame
 from tests.export.conftest import rrd_tables
-
-
-@pytest.fixture
-def toy():
-    method = aiming.register(AimingMethod("toy", "straight at W", "black",
-                                          lambda ctx: constant_current(ctx, np.zeros(ctx.n), np.zeros(ctx.n))))
-    yield method
-    aiming._REGISTRY.pop("toy", None)
 
 
 def test_a_registered_method_is_in_every_output(tmp_path, factories, toy):

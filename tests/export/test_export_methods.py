@@ -6,25 +6,15 @@ from __future__ import annotations
 import json
 
 import numpy as np
-import pytest
 from mcap.reader import make_reader
 from rerun.chunk import RrdReader
 
 from pipeline import aiming
-from pipeline.aiming.base import AimingMethod, constant_current
 from pipeline.export import export, verify
 from pipeline.export.sample import write_synthetic
 from pipeline.io import read_table
 from tests.export.conftest import rrd_tables
 from tests.export.test_rerun_entities import MAX_ENTITIES
-
-
-@pytest.fixture
-def toy():
-    method = aiming.register(AimingMethod("toy", "straight at W", "black",
-                                          lambda ctx: constant_current(ctx, np.zeros(ctx.n), np.zeros(ctx.n))))
-    yield method
-    aiming._REGISTRY.pop("toy", None)
 
 
 def test_every_method_is_one_entity_and_one_channel_on_300_segments(tmp_path, toy):
