@@ -5,8 +5,9 @@ Both versions ingest and fetch each real deployment of ``catalog/shared`` themse
 ingest outputs differ in schema), then only ``pipeline.replay.replay`` of every mission is timed,
 in a fresh process each, on the same machine in the same run. The baseline is the commit before
 the firmware ingest and replay (:data:`BASELINE_COMMIT`), checked out into a temporary worktree.
-Ours is timed twice on the same outputs: with the paper's two methods (glider, ocean: the firmware
-replay that issue 13 compares) and with every registered method (issue 14).
+Ours is timed three times on the same outputs: with the paper's two methods (glider, ocean: the
+firmware replay that issue 13 compares), cold as the baseline is; with every registered method
+(issue 14); and with the two methods again, warm, which the every-method time is set against.
 """
 
 from __future__ import annotations
@@ -31,7 +32,9 @@ try:  # ours: the firmware replay alone (the paper's two methods) and with every
     import pipeline.aiming as aiming, pipeline.replay.methods as rm
     every = aiming.methods
     paper = lambda: tuple(m for m in every() if m.name in ("glider", "ocean"))
-    variants = {"replay_s": paper, "replay_all_s": every}
+    # the first replay of a deployment is cold (numba kernels, page cache), as the baseline's one
+    # replay is; every method is then compared with a second, warm, paper-only replay
+    variants = {"replay_s": paper, "replay_all_s": every, "replay_warm_s": paper}
 except ImportError:  # the baseline has no registry: its replay is the paper's two methods
     pass
 total = dict.fromkeys(variants, 0.0); n = 0
@@ -70,5 +73,5 @@ def main() -> None:
           f"{ours['replay_s']:6.1f} s for {ours['segments']} segments")
     print(f"  ratio {ratio:.2f} (issue 13 target <= {TARGET_RATIO:.2f}) -> {'met' if ratio <= TARGET_RATIO else 'NOT met'}")
     print(f"  ours with every registered aiming method: {ours['replay_all_s']:6.1f} s "
-          f"({ours['replay_all_s'] / ours['replay_s']:.2f}x the firmware replay; "
-          f"{ours['segments'] / ours['replay_all_s']:.1f} segments/s)")
+          f"({ours['replay_all_s'] / ours['replay_warm_s']:.2f}x the firmware replay run after it, "
+          f"{ours['replay_warm_s']:.1f} s; {ours['segments'] / ours['replay_all_s']:.1f} segments/s)")

@@ -1,0 +1,58 @@
+"""Fleet scale (issue 19): the simulator's ``fleet`` scenario (20 gliders x 5 missions x 100 dives,
+10,000 segments, Dockserver dialogs + mission files + a ROMS hindcast) through ``python -m pipeline
+run`` end to end, with 1 and then 2 dask workers, and a no-op re-run.
+
+The archive is generated once (by the first run's ``simulate`` stage, timed on its own) and the
+second run reads the same files. Each run is a fresh process; peak memory is the resident set of
+the whole process tree (driver + workers, :func:`bench.run.timed_run`).
+
+Targets on 2 cores: the run < 300 s, peak < 2 GiB, the no-op re-run < 5 s.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import tempfile
+from pathlib import Path
+
+from bench.run import ROOT, timed_run
+
+FLEET = ROOT / "catalog" / "fleet" / "fleet.toml"
+TARGET_S, TARGET_NOOP_S, TARGET_MIB = 300.0, 5.0, 2048
+
+
+def _stage_seconds(summary: str) -> dict[str, float]:
+    """``stage -> s`` from the run summary's ``  fleet: simulate 42.4 s, ingest 27.6 s, ...`` line."""
+    line = next((x for x in summary.splitlines() if x.strip().startswith("fleet:")), "")
+    return {m.group(1): float(m.group(2)) for m in re.finditer(r"(\w+) ([\d.]+) s", line)}
+
+
+def main() -> None:
+    load0 = os.getloadavg()
+    with tempfile.TemporaryDirectory(prefix="bench-fleet-") as tmp:
+        runs = {}
+        for workers in (1, 2):
+            out = Path(tmp) / f"w{workers}"
+            if workers == 2:  # the same generated archive, not generated again
+                shutil.copytree(Path(tmp) / "w1" / "_generated", out / "_generated")
+            wall_s, peak, text = timed_run([str(FLEET), "--out", str(out), "--workers", str(workers)])
+            runs[workers] = (wall_s, peak, _stage_seconds(text))
+        noop_s, noop_peak, _ = timed_run([str(FLEET), "--out", str(Path(tmp) / "w2"), "--workers", "2"])
+    load1 = os.getloadavg()
+    print(f"load average at start {load0[0]:.2f}, at end {load1[0]:.2f} (1 min)")
+    n = 10_000
+    for workers, (wall_s, peak, stages) in runs.items():
+        sim_s = stages.get("simulate", 0.0)
+        pipe_s = wall_s - sim_s
+        print(f"{workers} worker(s): {wall_s:6.1f} s in all; generating the archive {sim_s:5.1f} s; the pipeline "
+              f"{pipe_s:6.1f} s = {n / pipe_s:5.1f} segments/s (target < {TARGET_S:.0f} s: "
+              f"{'met' if pipe_s < TARGET_S else 'NOT met'}); peak {peak / 2**20:.0f} MiB "
+              f"(target < {TARGET_MIB} MiB: {'met' if peak / 2**20 < TARGET_MIB else 'NOT met'})")
+        print("   stages: " + ", ".join(f"{k} {v:.1f} s" for k, v in stages.items()))
+    (w1, _, s1), (w2, _, s2) = runs[1], runs[2]
+    p1, p2 = w1 - s1.get("simulate", 0.0), w2 - s2.get("simulate", 0.0)
+    print(f"speed-up of 2 workers over 1 (the pipeline, archive generation left out): {p1 / p2:.2f}x")
+    print(f"no-op re-run: {noop_s:.1f} s (target < {TARGET_NOOP_S:.0f} s: {'met' if noop_s < TARGET_NOOP_S else 'NOT met'}); "
+          f"peak {noop_peak / 2**20:.0f} MiB")
