@@ -90,4 +90,14 @@ def hex_color(color: str, lighten: float = 0.0) -> str:
     return "#" + "".join(f"{int(round(c + (255 - c) * lighten)):02x}" for c in (r, g, b))
 
 
-__all__ = ["NO_AIM", "aim_points", "drawn", "has_values", "hex_color", "rgba", "status", "values", "wide_column"]
+def color_name(rgb) -> str:
+    """The CSS colour name nearest to a 0-255 RGB(A) colour (a legend for viewers that draw text
+    in one colour, such as Rerun's text view)."""
+    from matplotlib.colors import CSS4_COLORS, to_rgb
+
+    target = np.asarray(rgb[:3], float) / 255.0
+    return min(CSS4_COLORS, key=lambda name: float(np.sum((np.asarray(to_rgb(CSS4_COLORS[name])) - target) ** 2)))
+
+
+__all__ = ["NO_AIM", "aim_points", "color_name", "drawn", "has_values", "hex_color", "rgba", "status", "values",
+           "wide_column"]

@@ -25,7 +25,7 @@ import rerun.blueprint as rrb
 
 from pipeline import aiming
 from pipeline.aiming import AimingMethod
-from pipeline.aiming.points import rgba
+from pipeline.aiming.points import color_name, rgba
 from pipeline.export.frames import MissionGeometry, MissionInputs, Written, provenance
 from pipeline.io import atomic_path
 from pipeline.schema import utc_ns
@@ -210,7 +210,7 @@ def _log_styles(rec: rr.RecordingStream, root: str, drawn: tuple[AimingMethod, .
             ("waypoints", "goal waypoints W", COLORS["waypoint"])]
     rows += [(e, text, style["colors"]) for e, (_, style, text) in every.items()]
     text = "| colour | entity | what |\n|---|---|---|\n" + "\n".join(
-        f"| <span style='color:{_hex(c)}'>&#9632;</span> {_hex(c)} | `{e}` | {t} |" for e, t, c in rows)
+        f"| {color_name(c)} ({_hex(c)}) | `{e}` | {t} |" for e, t, c in rows)  # no colour in Rerun's markdown
     rec.log(f"{root}/legend", rr.TextDocument(text, media_type=rr.MediaType.MARKDOWN), static=True)
     return len(every) + 1
 
