@@ -14,7 +14,8 @@ Every folder of Parquet files holds one table, so ``pandas.read_parquet(folder)`
       aims/<mission>.parquet                                                one row per segment and method (AIMS)
       ocean/<mission>.json                                                  what fetch took, from where
       replays/<mission>.rrd, <mission>.mcap, foxglove_layout.json
-      reports/tables.{csv,md,tex}, reports/figures/*.png
+      reports/tables.{csv,md,tex}, reports/figures/*.png, reports/index.html, reports/missions/<mission>.html
+      <stage>/<mission><suffix>                                             a stage registered from outside the package
       netcdf/<glider>_<start>_R.nc, <glider>_depth_averaged_current.nc
       logs/run.log                                                          what a run did
       manifest.json  .hashcache.json  .lock
@@ -29,9 +30,11 @@ from __future__ import annotations
 
 import logging
 import shutil
+from collections.abc import Collection
 from dataclasses import dataclass
 from pathlib import Path
 
+from pipeline.errors import PipelineError
 from pipeline.schema import (AIMS, FORECASTS, NAVIGATION, REJECTS, REPLAY, SEGMENTS, SENSORS, STEERING, SURFACINGS,
                              TRACKS, Table)
 
@@ -44,6 +47,43 @@ UNASSIGNED = "unassigned"
 INGEST_PARTS: tuple[Table, ...] = (SURFACINGS, SEGMENTS, REJECTS, SENSORS, NAVIGATION, STEERING)
 #: every per-mission table, each in ``DIR/<dep>/<table.name>/<mission>.parquet``
 PARTITIONED: tuple[Table, ...] = INGEST_PARTS + (FORECASTS, REPLAY, TRACKS, AIMS)
+#: the folder name of the export files (readers that take an output root find them by it)
+REPLAYS_DIR = "replays"
+
+
+#: the report's tables, one file per format: ``reports/tables.<format>``
+REPORT_TABLE_FORMATS = ("csv", "md", "tex")
+
+
+def figure_file(folder: Path, stem: str) -> Path:
+    """A figure ``<stem>.png`` in ``folder`` (the writers take a folder: ``reports/figures/``)."""
+    return Path(folder) / f"{stem}.png"
+
+
+def report_table_file(folder: Path, fmt: str) -> Path:
+    """The report's tables in one of :data:`REPORT_TABLE_FORMATS`: ``tables.<fmt>`` in ``folder``."""
+    return Path(folder) / f"tables.{fmt}"
+
+
+def og1_file(folder: Path, glider: str, start: str = "*") -> Path:
+    """A glider's OG1 trajectory ``<glider>_<start>_R.nc`` in ``folder`` (``start`` ``*``: the glob
+    of every one of its files)."""
+    return Path(folder) / f"{glider}_{start}_R.nc"
+
+
+def dac_current_file(folder: Path, glider: str) -> Path:
+    """A glider's IOOS DAC depth-averaged current ``<glider>_depth_averaged_current.nc`` in ``folder``."""
+    return Path(folder) / f"{glider}_depth_averaged_current.nc"
+
+
+def ocean_cache_dir(output_root: Path) -> Path:
+    """The ocean cache of an output root, shared by its deployments: ``<output>/_cache/ocean``."""
+    return Path(output_root) / "_cache" / "ocean"
+
+
+def files_under(folder: Path, pattern: str = "*") -> list[Path]:
+    """Every file matching ``pattern`` under ``folder``, recursively (hidden ones left out), sorted."""
+    return sorted(p for p in Path(folder).rglob(pattern) if p.is_file() and not p.name.startswith("."))
 
 
 @dataclass(frozen=True)
@@ -58,6 +98,10 @@ class DeploymentLayout:
     @property
     def name(self) -> str:
         return self.root.name
+
+    def is_deployment(self) -> bool:
+        """True when ``root`` holds a deployment's outputs (a manifest or the segments table)."""
+        return self.manifest.is_file() or self.table(SEGMENTS).is_file()
 
     # -- Parquet tables -------------------------------------------------------------------------
     def table(self, table: Table) -> Path:
@@ -85,6 +129,29 @@ class DeploymentLayout:
         """The missions ingest wrote segments for (``UNASSIGNED`` left out)."""
         return [m for m in self.missions(SEGMENTS) if m != UNASSIGNED]
 
+    def select_missions(self, table: Table, missions: Collection[str] | None, *,
+                        error: type[PipelineError], hint: str) -> list[str]:
+        """The missions of ``missions`` (None: every mission) that have a partition of ``table``.
+
+        Raises
+        ------
+        error
+            No partition at all, or a requested mission without one: the message names the folder,
+            the missions lacking and those there are, and ends with ``hint`` (the stage to run).
+        """
+        available = [m for m in self.missions(table) if m != UNASSIGNED]
+        folder = self.part_dir(table)
+        if not available:
+            raise error(f"{folder}: no <mission>.parquet {table.name} tables; {hint}")
+        if missions is None:
+            return available
+        chosen = list(dict.fromkeys(missions))
+        lacking = [m for m in chosen if m not in available]
+        if lacking:
+            raise error(f"{folder}: no {table.name} tables for missions {lacking} "
+                        f"(available: {', '.join(available)}); {hint}")
+        return chosen
+
     def replay(self, mission: str) -> Path:
         return self.part(REPLAY, mission)
 
@@ -106,15 +173,23 @@ class DeploymentLayout:
         """What fetch took for ``mission``, from where, with its coverage (JSON)."""
         return self.root / "ocean" / f"{mission}.json"
 
+    def stage_file(self, stage: str, mission: str, suffix: str) -> Path:
+        """One mission's file of a stage registered from outside the package (one folder per
+        stage, named after it): ``<stage>/<mission><suffix>``."""
+        return self.root / stage / f"{mission}{suffix}"
+
     @property
     def replays_dir(self) -> Path:
-        return self.root / "replays"
+        return self.root / REPLAYS_DIR
 
-    def rrd(self, mission: str) -> Path:
-        return self.replays_dir / f"{mission}.rrd"
+    def export_file(self, mission: str, suffix: str) -> Path:
+        """One mission's file of an export format (``pipeline.export.formats``): ``replays/<mission><suffix>``."""
+        return self.replays_dir / f"{mission}{suffix}"
 
-    def mcap(self, mission: str) -> Path:
-        return self.replays_dir / f"{mission}.mcap"
+    @property
+    def foxglove_layout(self) -> Path:
+        """The Foxglove layout of the MCAP files."""
+        return self.replays_dir / "foxglove_layout.json"
 
     @property
     def reports_dir(self) -> Path:
@@ -123,6 +198,28 @@ class DeploymentLayout:
     @property
     def figures_dir(self) -> Path:
         return self.reports_dir / "figures"
+
+    def figure(self, stem: str) -> Path:
+        return figure_file(self.figures_dir, stem)
+
+    def report_table(self, fmt: str) -> Path:
+        return report_table_file(self.reports_dir, fmt)
+
+    @property
+    def report_index(self) -> Path:
+        """The report's first page."""
+        return self.reports_dir / "index.html"
+
+    @property
+    def mission_pages_dir(self) -> Path:
+        return self.reports_dir / "missions"
+
+    def mission_page(self, mission: str) -> Path:
+        return self.mission_pages_dir / f"{mission}.html"
+
+    def mission_pages(self) -> list[Path]:
+        """Every mission page there is (a mission that left the deployment included)."""
+        return sorted(self.mission_pages_dir.glob("*.html"))
 
     @property
     def netcdf_dir(self) -> Path:
@@ -160,4 +257,5 @@ class DeploymentLayout:
         return gone
 
 
-__all__ = ["DeploymentLayout", "INGEST_PARTS", "PARTITIONED", "UNASSIGNED"]
+__all__ = ["DeploymentLayout", "INGEST_PARTS", "PARTITIONED", "REPLAYS_DIR", "REPORT_TABLE_FORMATS", "UNASSIGNED",
+           "dac_current_file", "figure_file", "files_under", "ocean_cache_dir", "og1_file", "report_table_file"]

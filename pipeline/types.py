@@ -63,3 +63,8 @@ OnboardSpeed = Literal["firmware", "constant"]
 #: (``lmc``: m_x_lmc / c_wpt_x_lmc, falling back to geodesic where they are not logged) or plain
 #: geodesic bearings from the DR position (``geodesic``; off by the LMC's grid rotation).
 SteeringFrame = Literal["lmc", "geodesic"]
+
+#: Where a stage runs (``pipeline.run.registry``): one task per ``mission``, or once per
+#: ``deployment`` in the driver; and where an export format writes (one file per ``mission``, or
+#: files per glider for the whole ``deployment``).
+StageScope = Literal["mission", "deployment"]

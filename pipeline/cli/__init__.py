@@ -67,10 +67,12 @@ def _renamed(argv: list[str]) -> list[str]:
 def deployment_dir(text: str) -> Path:
     """argparse type of a deployment's output folder DIR/NAME; an output root (``out``) or a
     missing folder is an error naming the folder the user probably meant (``out/demo``)."""
+    from pipeline.layout import DeploymentLayout  # deferred: --help starts fast
+
     path = Path(text)
-    if (path / "manifest.json").is_file() or (path / "segments.parquet").is_file():
+    if DeploymentLayout(path).is_deployment():
         return path
-    inside = sorted(p for p in path.glob("*/") if (p / "segments.parquet").is_file()) if path.is_dir() else []
+    inside = sorted(p for p in path.glob("*/") if DeploymentLayout(p).is_deployment()) if path.is_dir() else []
     if inside:
         raise argparse.ArgumentTypeError(
             f"{path} is an output root, not a deployment folder; did you mean {' or '.join(map(str, inside))}?")

@@ -1,4 +1,6 @@
-"""``export DIR/NAME [--mission M]``: replay outputs -> Rerun .rrd and MCAP per mission."""
+"""``export DIR/NAME [--format F] [--mission M]``: replay outputs -> one file per mission and export
+format (Rerun .rrd, MCAP, ...), or OG1 NetCDF per glider; the formats come from the registry
+(:mod:`pipeline.export.formats`)."""
 
 from __future__ import annotations
 
@@ -7,17 +9,23 @@ import argparse
 from pipeline.cli import add_missions, deployment_dir, missions_of
 
 
+#: the ``--format`` value of every per-mission format at once
+EVERY_MISSION_FORMAT = "replays"
+
+
 def register(sub) -> None:
+    from pipeline.export.formats import formats
+
     p = sub.add_parser(
-        "export", help="write a Rerun recording and an MCAP file per mission from the replay outputs",
+        "export", help="write one file per mission and export format (Rerun .rrd, MCAP, ...) from the replay outputs",
         description="Reads DIR/NAME/replay/<mission>.parquet, tracks/<mission>.parquet and DIR/NAME/surfacings.parquet; "
-                    "writes DIR/NAME/replays/<mission>.rrd (Rerun, blueprint embedded), <mission>.mcap (Foxglove) "
-                    "and replays/foxglove_layout.json.")
+                    "writes DIR/NAME/replays/<mission><suffix> per mission and format (.rrd: Rerun, blueprint "
+                    "embedded; .mcap: Foxglove, with replays/foxglove_layout.json), or netcdf/ (og1).")
     p.add_argument("deployment_dir", type=deployment_dir, metavar="DIR/NAME", help="deployment output directory")
-    p.add_argument("--format", choices=("replays", "og1"), default="replays",
-                   help="replays: .rrd + .mcap per mission (default); og1: netcdf/<glider>_<start>_R.nc (OceanGliders "
-                        "OG1 1.0 trajectory with the per-segment replay results) and "
-                        "netcdf/<glider>_depth_averaged_current.nc (IOOS Glider DAC u/v) per glider")
+    p.add_argument("--format", choices=(EVERY_MISSION_FORMAT, *(f.name for f in formats())), default=EVERY_MISSION_FORMAT,
+                   help=f"{EVERY_MISSION_FORMAT}: every per-mission format (default: "
+                        f"{', '.join(f.name for f in formats('mission'))}); "
+                        + "; ".join(f"{f.name}: {f.summary}" for f in formats()))
     p.add_argument("--attr", action="append", default=[], metavar="KEY=VALUE",
                    help="og1: a global attribute the archive lacks (contributor_name, institution, wmo_identifier...)")
     add_missions(p, "only these missions (default: every mission with a replay table)")
@@ -25,16 +33,18 @@ def register(sub) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from pipeline.export import export, export_og1  # deferred: --help and other verbs start fast
+    from pipeline.export import export  # deferred: --help and other verbs start fast
+    from pipeline.export.formats import get, resolve
 
-    if args.format == "og1":
+    if args.format != EVERY_MISSION_FORMAT and get(args.format).scope == "deployment":
         bad = [a for a in args.attr if "=" not in a]
         if bad:
             raise SystemExit(f"export: --attr {bad[0]!r}: expected KEY=VALUE")
-        for path in export_og1(args.deployment_dir, metadata=dict(a.split("=", 1) for a in args.attr)):
+        write = resolve(get(args.format).writer)
+        for path in write(args.deployment_dir, metadata=dict(a.split("=", 1) for a in args.attr)):
             print(path)
         return 0
-    missions = missions_of(args)
-    for path in export(args.deployment_dir, missions):
+    names = None if args.format == EVERY_MISSION_FORMAT else [args.format]
+    for path in export(args.deployment_dir, missions_of(args), names):
         print(path)
     return 0

@@ -27,10 +27,11 @@ def register(sub) -> None:
 
 def _run(args: argparse.Namespace) -> int:
     from pipeline.ocean.fetch import fetch  # deferred: --help and other verbs start fast
+    from pipeline.layout import ocean_cache_dir
     from pipeline.ocean.source import spec_from_argument
 
     spec = spec_from_argument(args.ocean, args.kind)
-    cache = args.cache_dir or args.deployment_dir.parent / "_cache" / "ocean"
+    cache = args.cache_dir or ocean_cache_dir(args.deployment_dir.parent)
     missions = missions_of(args)
     res = fetch(args.deployment_dir, spec, cache, missions)
     for mission, path in sorted(res.records.items()):

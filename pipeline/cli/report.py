@@ -22,11 +22,13 @@ def register(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from pipeline.layout import DeploymentLayout
     from pipeline.reports import report
 
     paths = report(args.deployment_dir)
-    index = (args.deployment_dir / "reports" / "index.html").resolve()
-    print(f"{len(paths)} files under {args.deployment_dir / 'reports'}; open {index}")
+    layout = DeploymentLayout(args.deployment_dir)
+    index = layout.report_index.resolve()
+    print(f"{len(paths)} files under {layout.reports_dir}; open {index}")
     if args.open and not webbrowser.open(index.as_uri()):
         print(f"no web browser found; open {index.as_uri()} by hand", file=sys.stderr)
     return 0

@@ -12,13 +12,30 @@ from pipeline.cli import add_missions, missions_of
 DEFAULT_CATALOG = Path("catalog") / "deployments"
 
 
+class _HelpWithStages(argparse.Action):
+    """``-h/--help`` of ``run``: the description ends with the registered stages, in the order they
+    run (the registry is imported when the help is asked for, not when every verb's parser is built)."""
+
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS, help=None):
+        super().__init__(option_strings, dest=dest, default=default, nargs=0, help=help)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        from pipeline.run.registry import describe
+
+        parser.description = f"{parser.description} Stages, in order: {describe()}."
+        parser.print_help()
+        parser.exit()
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
-        "run", help="run every stage of the catalog's deployments (only what changed)",
+        "run", help="run every stage of the catalog's deployments (only what changed)", add_help=False,
         description="Reads deployment descriptors (catalog/deployments/*.toml by default) and their archives; "
-                    "runs ingest, fetch, replay, report, export and verify per mission, recomputing only what "
-                    "the manifest says is stale; writes OUT/<deployment>/ (tables, replay/, reports/, replays/, "
-                    "manifest.json) and prints a summary. Exit status 1 when a mission or deployment failed.")
+                    "runs every registered stage (pipeline.run.registry) per mission or per deployment, "
+                    "recomputing only what the manifest says is stale; writes OUT/<deployment>/ (tables, "
+                    "replay/, reports/, replays/, manifest.json) and prints a summary. Exit status 1 when a "
+                    "mission or deployment failed.")
+    p.add_argument("-h", "--help", action=_HelpWithStages, help="show this help message (with the stages) and exit")
     p.add_argument("descriptors", nargs="*", type=Path, default=[DEFAULT_CATALOG],
                    help="descriptor .toml files or folders of them (default: ./catalog/deployments)")
     p.add_argument("--out", type=Path, default=None,

@@ -36,13 +36,15 @@ def _run(args: argparse.Namespace) -> int:
     if not args.model_error:
         raise ConfigError("twin: --model-error needs at least one level")
     from pipeline.io import read_table
+    from pipeline.layout import DeploymentLayout
+    from pipeline.schema import SEGMENTS
 
     sc = load_scenario(args.scenario)
     real = {}
     for d in args.real:
-        path = Path(d) / "segments.parquet"
+        path = DeploymentLayout(d).table(SEGMENTS)
         if not path.is_file():
-            raise ConfigError(f"twin: --real {d}: no segments.parquet there (give an ingested deployment directory)")
+            raise ConfigError(f"twin: --real {d}: no {path.name} there (give an ingested deployment directory)")
         real[Path(d).name] = read_table(path)
     from typing import get_args
 

@@ -20,7 +20,7 @@ import numpy as np
 import pandas as pd
 
 from pipeline import __version__, geo
-from pipeline.errors import ReplayError
+from pipeline.errors import ExportError
 from pipeline.io import read_json, read_table
 from pipeline.layout import DeploymentLayout
 from pipeline.schema import REPLAY, SURFACINGS, TRACKS
@@ -87,11 +87,11 @@ class MissionGeometry:
 
 def _read(path: Path, names: list[str], what: str) -> pd.DataFrame:
     if not path.is_file():
-        raise ReplayError(f"{path}: {what} not found; run `python -m pipeline replay {path.parents[1]}` first")
+        raise ExportError(f"{path}: {what} not found; run `python -m pipeline replay {path.parents[1]}` first")
     df = read_table(path)
     missing = [n for n in names if n not in df.columns]
     if missing:
-        raise ReplayError(f"{path}: columns {missing} missing; rewrite it with the current replay stage")
+        raise ExportError(f"{path}: columns {missing} missing; rewrite it with the current replay stage")
     return df
 
 
@@ -100,7 +100,7 @@ def load_mission(deployment_dir: Path, mission: str) -> MissionInputs:
 
     Raises
     ------
-    ReplayError
+    ExportError
         A table is missing, lacks columns, or the tracks name segments the replay has not.
     """
     deployment_dir = Path(deployment_dir)
@@ -113,10 +113,10 @@ def load_mission(deployment_dir: Path, mission: str) -> MissionInputs:
     tracks = tracks.sort_values(["segment_id", "time_utc"], kind="stable").reset_index(drop=True)
     surf = surf[surf["mission"] == mission].sort_values("surfacing_id", kind="stable").reset_index(drop=True)
     if replay["segment_id"].duplicated().any():
-        raise ReplayError(f"{rep_path}: duplicated segment_id values; rerun the replay stage")
+        raise ExportError(f"{rep_path}: duplicated segment_id values; rerun the replay stage")
     stray = np.setdiff1d(tracks["segment_id"].to_numpy(), replay["segment_id"].to_numpy())
     if stray.size:
-        raise ReplayError(f"{trk_path}: samples of segments {stray[:5].tolist()} that {rep_path.name} lacks; "
+        raise ExportError(f"{trk_path}: samples of segments {stray[:5].tolist()} that {rep_path.name} lacks; "
                           "rerun the replay stage so both files come from one run")
     deployment = str(replay["deployment"].iloc[0]) if len(replay) else deployment_dir.name
     fetched = layout.ocean_record(mission)

@@ -29,9 +29,9 @@ import numpy as np
 import pandas as pd
 
 from pipeline import __version__
-from pipeline.errors import ReplayError
+from pipeline.errors import ExportError
 from pipeline.io import atomic_path, read_table
-from pipeline.layout import DeploymentLayout
+from pipeline.layout import DeploymentLayout, dac_current_file, og1_file
 from pipeline.ingest.firmware import published_current
 from pipeline.schema import NAVIGATION, REPLAY, SURFACINGS, VOCABULARY, utc_ns
 
@@ -179,12 +179,12 @@ def write_og1(out_dir: Path, deployment: str, glider: str, nav: pd.DataFrame, su
     meta = DEFAULT_METADATA | dict(metadata or {})
     rec = measurements(nav, surf)
     if rec.empty:
-        raise ReplayError(f"{deployment}/{glider}: no navigation record and no GPS fix to export")
+        raise ExportError(f"{deployment}/{glider}: no navigation record and no GPS fix to export")
     start = pd.Timestamp(rec["TIME"].iloc[0], unit="s", tz="UTC")
     end = pd.Timestamp(rec["TIME"].iloc[-1], unit="s", tz="UTC")
-    ident = f"{glider}_{_stamp(start)}_R"
-    path = Path(out_dir) / f"{ident}.nc"
-    for stale in Path(out_dir).glob(f"{glider}_*_R.nc"):
+    path = og1_file(out_dir, glider, _stamp(start))
+    ident = path.stem  # OG1's <platform>_<start>_<data mode>
+    for stale in sorted(og1_file(out_dir, glider).parent.glob(og1_file(out_dir, glider).name)):
         if stale != path:
             stale.unlink()
     synthetic = bool(rep["ocean_synthetic"].any()) if len(rep) else False
@@ -329,16 +329,16 @@ def export_og1(deployment_dir: Path, gliders_: Collection[str] | None = None,
 
     Raises
     ------
-    ReplayError
+    ExportError
         No surfacings table, or a glider with nothing to export.
     """
     d = Path(deployment_dir)
     lay = DeploymentLayout(d)
     if not lay.table(SURFACINGS).is_file():
-        raise ReplayError(f"{lay.table(SURFACINGS)}: not found; run `python -m pipeline ingest` first")
+        raise ExportError(f"{lay.table(SURFACINGS)}: not found; run `python -m pipeline ingest` first")
     out: list[Path] = []
     for glider in sorted(gliders_) if gliders_ is not None else gliders(d):
         nav, surf, rep = glider_tables(d, glider)
         out.append(write_og1(lay.netcdf_dir, d.name, glider, nav, surf, rep, metadata))
-        out.append(write_dac_current(lay.netcdf_dir / f"{glider}_depth_averaged_current.nc", glider, surf))
+        out.append(write_dac_current(dac_current_file(lay.netcdf_dir, glider), glider, surf))
     return out

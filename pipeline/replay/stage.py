@@ -51,7 +51,7 @@ def problem_flags(flags: pd.Series) -> pd.Series:
 def mission_file_correction(deployment_dir: Path) -> bool | None:
     """The mission files' ``u_use_current_correction`` (settings.parquet; when files disagree, on
     unless every value is 0); None when they do not set it."""
-    path = Path(deployment_dir) / SETTINGS.path
+    path = DeploymentLayout(deployment_dir).table(SETTINGS)
     if not path.exists():
         return None
     settings = read_table(path)
@@ -295,15 +295,8 @@ def replay(deployment_dir: Path, params: ReplayParams = ReplayParams(), missions
     """
     deployment_dir = Path(deployment_dir)
     layout = DeploymentLayout(deployment_dir)
-    available = layout.ingested_missions()
-    if not available:
-        raise ReplayError(f"{layout.part_dir(SEGMENTS)}: no <mission>.parquet found; "
-                          f"run the ingest stage first (python -m pipeline ingest ...)")
-    wanted = available if missions is None else list(missions)
-    unknown = sorted(set(wanted) - set(available))
-    if unknown:
-        raise ReplayError(f"{layout.part_dir(SEGMENTS)}: no partition for mission(s) {', '.join(unknown)} "
-                          f"(available: {', '.join(available) or 'none'}); run the ingest stage first")
+    wanted = layout.select_missions(SEGMENTS, missions, error=ReplayError,
+                                    hint="run the ingest stage first (python -m pipeline ingest ...)")
     mission_files = mission_file_correction(deployment_dir)
     written: list[Path] = []
     for mission in wanted:

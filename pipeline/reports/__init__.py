@@ -7,7 +7,7 @@ from pathlib import Path
 import pandas as pd
 
 from pipeline.config import UkfNoise
-from pipeline.errors import ReplayError
+from pipeline.errors import ReportError
 from pipeline.io import read_table
 from pipeline.layout import DeploymentLayout
 from pipeline.log import get_logger
@@ -41,13 +41,13 @@ def report(deployment_dir: Path, noise: UkfNoise = UkfNoise()) -> list[Path]:
     layout = DeploymentLayout(deployment_dir)
     files = layout.parts(REPLAY)
     if not files:
-        raise ReplayError(f"{layout.part_dir(REPLAY)}: no replay/<mission>.parquet files; run the replay stage first "
+        raise ReportError(f"{layout.part_dir(REPLAY)}: no replay/<mission>.parquet files; run the replay stage first "
                           f"(python -m pipeline replay {deployment_dir})")
     frames = [read_table(p) for p in files]
     for p, df in zip(files, frames):
         missing = [c for c in REPLAY.names if c not in df.columns]
         if missing:
-            raise ReplayError(f"{p}: columns {missing} missing (written by an older version?); re-run "
+            raise ReportError(f"{p}: columns {missing} missing (written by an older version?); re-run "
                               f"the replay stage (python -m pipeline replay {deployment_dir})")
     replay_df = pd.concat(frames, ignore_index=True)
     tracks = {p.stem: read_table(p) for p in layout.parts(TRACKS)}

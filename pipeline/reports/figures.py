@@ -15,6 +15,7 @@ import pandas as pd  # noqa: E402
 
 from pipeline import geo  # noqa: E402
 from pipeline.export.frames import ellipse_polygon  # noqa: E402
+from pipeline.layout import figure_file  # noqa: E402
 from pipeline.reports import coast  # noqa: E402
 from pipeline.reports.firmware import dr_error_figure  # noqa: E402
 from pipeline.reports.png import content_key, save_png, up_to_date  # noqa: E402
@@ -201,11 +202,11 @@ def figures(replay_df: pd.DataFrame, tracks: dict[str, pd.DataFrame], out_dir: P
     paths = []
     for mission, rows in replay_df.groupby("mission", sort=True):  # an unchanged mission keeps its map
         track = tracks.get(str(mission))
-        path = out_dir / f"map_{mission}.png"
+        path = figure_file(out_dir, f"map_{mission}")
         key = content_key(path.name, rows, track if track is not None else "no track")
         paths.append(_keyed(path, key, lambda: mission_map(rows, track)))
     key = content_key("deployment", replay_df)
-    paths.append(_keyed(out_dir / "histograms.png", key, lambda: histograms(replay_df)))
-    paths.append(_keyed(out_dir / "surfacing_error.png", key, lambda: surfacing_error(replay_df)))
-    paths.append(_keyed(out_dir / "dr_error.png", key, lambda: dr_error_figure(replay_df)))
+    paths.append(_keyed(figure_file(out_dir, "histograms"), key, lambda: histograms(replay_df)))
+    paths.append(_keyed(figure_file(out_dir, "surfacing_error"), key, lambda: surfacing_error(replay_df)))
+    paths.append(_keyed(figure_file(out_dir, "dr_error"), key, lambda: dr_error_figure(replay_df)))
     return paths

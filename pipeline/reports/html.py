@@ -15,7 +15,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from pipeline.export.formats import formats, get
 from pipeline.io import atomic_path, read_table
+from pipeline.layout import REPORT_TABLE_FORMATS, DeploymentLayout
 from pipeline.reports.figures import synthetic_label
 from pipeline.reports.tables import HEADING, STATISTICS, SURFACING, TABLES
 from pipeline.schema import REJECTS, SEGMENTS, SURFACINGS
@@ -125,9 +127,8 @@ def _counts(values: pd.Series) -> list[list[str]]:
 
 def _summary(deployment_dir: Path, replay_df: pd.DataFrame, sources: str) -> list[str]:
     """The deployment at a glance: gliders, missions, dives, surfacings by reason, exclusions."""
-    surf = read_table(deployment_dir / SURFACINGS.path) if (deployment_dir / SURFACINGS.path).is_file() else None
-    segs = read_table(deployment_dir / SEGMENTS.path) if (deployment_dir / SEGMENTS.path).is_file() else None
-    rej = read_table(deployment_dir / REJECTS.path) if (deployment_dir / REJECTS.path).is_file() else None
+    surf, segs, rej = (read_table(p) if (p := DeploymentLayout(deployment_dir).table(t)).is_file() else None
+                       for t in (SURFACINGS, SEGMENTS, REJECTS))
     gliders = sorted(set(replay_df["glider"]) | (set(surf["glider"]) if surf is not None else set()))
     rows = [["ocean source", sources], ["gliders", ", ".join(gliders)],
             ["missions", str(replay_df["mission"].nunique())],
@@ -155,22 +156,27 @@ def _figure(src: str, caption: str) -> str:
     return f'<figure><img src="{_e(src)}" alt="{_e(caption)}"><figcaption>{_e(caption)}</figcaption></figure>'
 
 
-def _replay_links(deployment_dir: Path, mission: str, up: str) -> list[str]:
+def _href(target: Path, page: Path) -> str:
+    """The link from ``page`` to ``target`` (both layout paths), relative, with ``/``."""
+    return _e(Path(os.path.relpath(target, page.parent)).as_posix())
+
+
+def _replay_links(layout: DeploymentLayout, mission: str, page: Path) -> list[str]:
     """Links to a mission's ``.rrd`` / ``.mcap`` (those that exist) with the command that opens each."""
-    replays = deployment_dir / "replays"
     out = []
-    rrd, mcap, layout = replays / f"{mission}.rrd", replays / f"{mission}.mcap", replays / "foxglove_layout.json"
+    rrd, mcap = (layout.export_file(mission, get(name).suffix) for name in ("rrd", "mcap"))
     if rrd.is_file():
-        out.append(f'<li><a href="{up}replays/{_e(rrd.name)}">{_e(rrd.name)}</a> (Rerun): '
-                   f"<code>python -m pipeline view {_e(deployment_dir)} --mission {_e(mission)}</code> or "
+        out.append(f'<li><a href="{_href(rrd, page)}">{_e(rrd.name)}</a> (Rerun): '
+                   f"<code>python -m pipeline view {_e(layout.root)} --mission {_e(mission)}</code> or "
                    f"<code>rerun {_e(rrd)}</code></li>")
     if mcap.is_file():
-        lay = (f' with the layout <a href="{up}replays/{layout.name}">{layout.name}</a>' if layout.is_file() else "")
-        out.append(f'<li><a href="{up}replays/{_e(mcap.name)}">{_e(mcap.name)}</a> (MCAP): open it in Foxglove '
+        fox = layout.foxglove_layout
+        lay = f' with the layout <a href="{_href(fox, page)}">{fox.name}</a>' if fox.is_file() else ""
+        out.append(f'<li><a href="{_href(mcap, page)}">{_e(mcap.name)}</a> (MCAP): open it in Foxglove '
                    f"(File, Open local file){lay}; check it with <code>mcap info {_e(mcap)}</code></li>")
     if not out:
         return ["<p class=warn>No replay files yet (run the export stage: "
-                f"<code>python -m pipeline export {_e(deployment_dir)} --mission {_e(mission)}</code>).</p>"]
+                f"<code>python -m pipeline export {_e(layout.root)} --mission {_e(mission)}</code>).</p>"]
     return ["<ul>", *out, "</ul>"]
 
 
@@ -191,15 +197,15 @@ def _segments_table(rows: pd.DataFrame) -> str:
     return _table("Segments of the mission (click a column header to sort).", header, body, sortable=True, raw=True)
 
 
-def _mission_page(deployment_dir: Path, mission: str, rows: pd.DataFrame, stats: pd.DataFrame,
-                  figure_dir: Path) -> str:
-    name = deployment_dir.name
-    body = [f'<nav><a href="../index.html">{_e(name)}: index</a></nav>',
+def _mission_page(layout: DeploymentLayout, mission: str, rows: pd.DataFrame, stats: pd.DataFrame) -> str:
+    name = layout.name
+    page = layout.mission_page(mission)
+    body = [f'<nav><a href="{_href(layout.report_index, page)}">{_e(name)}: index</a></nav>',
             f"<h1>Mission {_e(mission)} ({len(rows)} segments)</h1>", "<h2>Replays</h2>",
-            *_replay_links(deployment_dir, mission, "../../")]
-    fig = figure_dir / f"map_{mission}.png"
+            *_replay_links(layout, mission, page)]
+    fig = layout.figure(f"map_{mission}")
     if fig.is_file():
-        body += ["<h2>Map</h2>", _figure(f"../figures/{fig.name}", f"Map of {mission}: GPS fixes, waypoints, "
+        body += ["<h2>Map</h2>", _figure(_href(fig, page), f"Map of {mission}: GPS fixes, waypoints, "
                                          "both aiming points, predicted surfacings, UKF 3-sigma ellipses.")]
     body += ["<h2>Segments</h2>", _segments_table(rows), "<h2>Tables 1-3</h2>"]
     body += [_stat_table(stats, mission, t) for t in (*TABLES, SURFACING, HEADING)]
@@ -232,8 +238,8 @@ def write_html(deployment_dir: Path, replay_df: pd.DataFrame, stats: pd.DataFram
         The pages written.
     """
     deployment_dir = Path(deployment_dir)
-    out_dir = deployment_dir / "reports"
-    figure_dir = out_dir / "figures"
+    layout = DeploymentLayout(deployment_dir)
+    index = layout.report_index
     name = deployment_dir.name
     missions = sorted(str(m) for m in replay_df["mission"].unique())
     synthetic = synthetic_label(replay_df)
@@ -244,9 +250,9 @@ def write_html(deployment_dir: Path, replay_df: pd.DataFrame, stats: pd.DataFram
     mrows = []
     for m in missions:
         rows = replay_df[replay_df["mission"] == m]
-        files = " ".join(f'<a href="../replays/{_e(m)}{ext}">{ext}</a>' for ext in (".rrd", ".mcap")
-                         if (deployment_dir / "replays" / f"{m}{ext}").is_file())
-        mrows.append([f'<a href="missions/{_e(m)}.html">{_e(m)}</a>', _e(rows["glider"].iloc[0]), str(len(rows)),
+        files = " ".join(f'<a href="{_href(p, index)}">{f.suffix}</a>' for f in formats("mission")
+                         if (p := layout.export_file(m, f.suffix)).is_file())
+        mrows.append([f'<a href="{_href(layout.mission_page(m), index)}">{_e(m)}</a>', _e(rows["glider"].iloc[0]), str(len(rows)),
                       _e(pd.Timestamp(rows["start_time_utc"].min()).strftime("%Y-%m-%d %H:%M")),
                       _e(pd.Timestamp(rows["end_time_utc"].max()).strftime("%Y-%m-%d %H:%M")), files or "none yet"])
     body.append(_table("Missions: each links to its page (map, segments, replays).",
@@ -255,19 +261,18 @@ def write_html(deployment_dir: Path, replay_df: pd.DataFrame, stats: pd.DataFram
     body += ["<h2 id=tables>Tables 1-3 (deployment)</h2>",
              "<p>Differences are X - Y, signed: range in metres, bearing wrapped to [-180, 180) degrees. "
              "Per-mission tables are on each mission's page. The same numbers: "
-             '<a href="tables.csv">tables.csv</a>, <a href="tables.md">tables.md</a>, '
-             '<a href="tables.tex">tables.tex</a>.</p>']
+             + ", ".join(f'<a href="{_href(t, index)}">{_e(t.name)}</a>'
+                         for t in map(layout.report_table, REPORT_TABLE_FORMATS)) + ".</p>"]
     body += [_stat_table(stats, "deployment", t) for t in (*TABLES, SURFACING, HEADING)]
     body.append("<h2 id=figures>Figures</h2>")
     for stem, caption in CAPTIONS.items():
-        if (figure_dir / f"{stem}.png").is_file():
-            body.append(_figure(f"figures/{stem}.png", caption))
-    paths = [_write(out_dir / "index.html", _page(f"{name}: aiming replay", body))]
-    page_dir = out_dir / "missions"
+        if layout.figure(stem).is_file():
+            body.append(_figure(_href(layout.figure(stem), index), caption))
+    paths = [_write(index, _page(f"{name}: aiming replay", body))]
     for m in missions:
-        page = _mission_page(deployment_dir, m, replay_df[replay_df["mission"] == m], stats, figure_dir)
-        paths.append(_write(page_dir / f"{m}.html", page))
-    for stale in page_dir.glob("*.html"):  # a mission that left the deployment
+        page = _mission_page(layout, m, replay_df[replay_df["mission"] == m], stats)
+        paths.append(_write(layout.mission_page(m), page))
+    for stale in layout.mission_pages():  # a mission that left the deployment
         if stale.stem not in missions:
             os.unlink(stale)
     return paths

@@ -9,22 +9,23 @@ from pathlib import Path
 import pandas as pd
 from PIL import Image
 
+from pipeline import codegraph
 from pipeline.io import atomic_path, digest_json
 
 #: PNG text field holding the content key
 KEY_FIELD = "glider-replay-key"
-_CODE = (Path(__file__).resolve().parent, Path(__file__).resolve().parents[1] / "replay" / "ukf")
+#: the modules that draw the figures: their import closure is the code of a figure's key
+DRAWING = ("pipeline.reports.figures", "pipeline.reports.ukf_figures")
 
 
 @functools.cache
 def _code_digest() -> str:
-    files = sorted(p for d in _CODE for p in d.glob("*.py"))
-    return digest_json([[p.name, p.read_text()] for p in files])
+    return codegraph.code_digest(DRAWING)
 
 
 def content_key(*parts) -> str:
     """Key of a figure: its inputs (DataFrames by content, anything else as JSON) and the code
-    that draws it (the reports and UKF packages)."""
+    that draws it (the source :data:`DRAWING` reaches, :mod:`pipeline.codegraph`)."""
     def canon(x):
         if isinstance(x, pd.DataFrame):
             return digest_json(pd.util.hash_pandas_object(x, index=False).astype(str).tolist())

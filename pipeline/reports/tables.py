@@ -13,6 +13,7 @@ import pandas as pd
 
 from pipeline import geo
 from pipeline.io import atomic_path
+from pipeline.layout import REPORT_TABLE_FORMATS, report_table_file
 from pipeline.reports.firmware import dr_error_rows, firmware_rows
 from pipeline.reports.firmware import markdown as firmware_markdown
 from pipeline.reports.methods import markdown as methods_markdown
@@ -256,9 +257,10 @@ def write_tables(stats: pd.DataFrame, out_dir: Path, sources: str, replay_df: pd
     (``replay_df``: the rows, for the worst reproduced dives listed in ``tables.md``)."""
     out_dir = Path(out_dir)
     paths = []
-    for name, text in (("tables.csv", stats.to_csv(index=False)), ("tables.md", to_markdown(stats, sources, replay_df)),
-                       ("tables.tex", to_latex(stats))):
-        with atomic_path(out_dir / name) as tmp:
-            tmp.write_text(text)
-        paths.append(out_dir / name)
+    text = {"csv": lambda: stats.to_csv(index=False), "md": lambda: to_markdown(stats, sources, replay_df),
+            "tex": lambda: to_latex(stats)}
+    for fmt in REPORT_TABLE_FORMATS:
+        with atomic_path(report_table_file(out_dir, fmt)) as tmp:
+            tmp.write_text(text[fmt]())
+        paths.append(report_table_file(out_dir, fmt))
     return paths

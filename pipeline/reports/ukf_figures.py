@@ -13,6 +13,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.patches import Ellipse as EllipsePatch  # noqa: E402
 
 from pipeline.config import UkfNoise  # noqa: E402
+from pipeline.layout import figure_file  # noqa: E402
 from pipeline.reports.png import content_key, save_png, up_to_date  # noqa: E402
 
 #: (file stem, pressure, report distances (m), title) of each figure
@@ -69,7 +70,7 @@ def ukf_figures(out_dir: Path, noise: UkfNoise = UkfNoise()) -> list[Path]:
                 "dead-reckoning UKF (docs/ukf.md)")
     paths = []
     for stem, pressure, distances, title in FIGURES:
-        path = out_dir / f"{stem}.png"
+        path = figure_file(out_dir, stem)
         key = content_key(stem, dataclasses.asdict(noise))
         if not up_to_date(path, key):  # the same noise model draws the same figure
             from pipeline.replay.ukf import dead_reckoning_ellipses  # the filter only when drawing

@@ -1,7 +1,21 @@
-"""Orchestration: deployment descriptors (catalog), the manifest of content hashes, the lock,
-the executor (sync | threads | local dask | tcp://) and the stage-by-stage driver."""
+"""Orchestration: deployment descriptors (catalog), the stage registry, the manifest of content
+hashes, the lock, the executor (sync | threads | local dask | tcp://) and the stage-by-stage driver.
 
-from pipeline.run.catalog import Deployment, find_descriptors, load_descriptor
-from pipeline.run.driver import DeploymentSummary, RunSummary, run
+The names below are imported on first use, so that ``pipeline.run.registry`` (the stage names of
+``glider-replay run --help``) loads without the driver and the catalog."""
+
+from __future__ import annotations
+
+import importlib
+
+_NAMES = {"Deployment": "catalog", "find_descriptors": "catalog", "load_descriptor": "catalog",
+          "DeploymentSummary": "driver", "RunSummary": "driver", "run": "driver"}
+
+
+def __getattr__(name: str):
+    if name in _NAMES:
+        return getattr(importlib.import_module(f"pipeline.run.{_NAMES[name]}"), name)
+    raise AttributeError(f"module 'pipeline.run' has no attribute {name!r}")
+
 
 __all__ = ["Deployment", "DeploymentSummary", "RunSummary", "find_descriptors", "load_descriptor", "run"]

@@ -45,7 +45,7 @@ from typing import Any, get_args
 from pipeline import PROJECT_ROOT
 from pipeline.config import SYNTHETIC_KEYS, OceanSourceSpec, ReplayParams, UkfNoise
 from pipeline.errors import ConfigError
-from pipeline.layout import DeploymentLayout
+from pipeline.layout import DeploymentLayout, ocean_cache_dir
 from pipeline.types import OceanKind, OceanLocation
 
 #: the folder holding ``pipeline/``: the project checkout when the package runs from one
@@ -101,7 +101,7 @@ class Deployment:
 
     @property
     def ocean_cache(self) -> Path:
-        return self.ocean_cache_dir or self.output_dir / "_cache" / "ocean"
+        return self.ocean_cache_dir or ocean_cache_dir(self.output_dir)
 
     @property
     def generated_dir(self) -> Path:

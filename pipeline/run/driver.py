@@ -1,11 +1,13 @@
 """The driver: runs the stages of every deployment, mission by mission, recomputing only what is
 stale according to the manifest (:mod:`pipeline.run.manifest`).
 
-Order per deployment (under its lock): [simulate, when the descriptor generates its archive] ->
-ingest (per mission) -> aggregate -> forecast -> fetch -> replay (per mission) -> export -> report -> verify -> og1
-(per mission). Mission stages go to the executor; each result is written to the manifest as it
-arrives, so an interrupted run keeps what finished. A mission that fails is reported with its
-reason and its later stages are skipped; the other missions and deployments go on.
+Order per deployment (under its lock): the stage registry's topological order
+(:func:`pipeline.run.registry.ordered`; the built-in stages: [simulate, when the descriptor
+generates its archive] -> ingest (per mission) -> aggregate -> forecast -> fetch -> replay (per
+mission) -> export -> report -> verify -> og1). Mission stages go to the executor; each result is
+written to the manifest as it arrives, so an interrupted run keeps what finished. A mission that
+fails is reported with its reason and its later stages are skipped; the other missions and
+deployments go on.
 """
 
 from __future__ import annotations
@@ -19,12 +21,13 @@ from pathlib import Path
 from pipeline.errors import PipelineError
 from pipeline.io import remove_stale_tmp
 from pipeline.log import console, get_logger, progress, run_log
-from pipeline.run import stages
+from pipeline.run import registry, stages
 from pipeline.run.catalog import Deployment, find_descriptors, load_descriptor
 from pipeline.run.executor import RECYCLE_DEPLOYMENT_RSS_BYTES, Executor
 from pipeline.run.lock import deployment_lock
-from pipeline.run.manifest import HashCache, Manifest, code_version
-from pipeline.schema import REJECTS, REPLAY, SEGMENTS
+from pipeline.run.manifest import HashCache, Manifest
+from pipeline.run.registry import Stage, StageContext
+from pipeline.schema import REJECTS, SEGMENTS
 
 log = get_logger(__name__)
 #: full tracebacks of failed stages: the run's log file only (the console gets the first line)
@@ -133,86 +136,87 @@ class _DeploymentRun:
     def _timed(self, stage: str, t0: float) -> None:
         self.summary.stage_s[stage] = self.summary.stage_s.get(stage, 0.0) + time.perf_counter() - t0
 
-    def deployment_stage(self, stage: str, sources: tuple[Path, ...] = (), *, check_content: bool = True,
-                         announce: bool = True) -> bool:
+    def deployment_stage(self, stage: Stage, sources: tuple[Path, ...] = (), *, announce: bool = True) -> bool:
         """Run a deployment-level stage in this process unless fresh; False when it failed.
         ``announce``: its console line (one per stage; off for the second half of a stage)."""
         t0 = time.perf_counter()
-        planned = self.manifest.plan(stage, stages.inputs(stage, self.dep, None, sources),
-                                     stages.params(stage, self.dep), self.hashes)
-        if self.manifest.fresh(None, stage, planned, self.hashes, check_content=check_content):
-            self.summary.skipped.setdefault(stage, []).append(DEPLOYMENT)
+        ctx = StageContext(self.dep, None, sources)
+        planned = self.manifest.plan(stage.name, stage.inputs(ctx), stage.params(ctx), self.hashes)
+        if self.manifest.fresh(None, stage.name, planned, self.hashes, check_content=stage.check_content):
+            self.summary.skipped.setdefault(stage.name, []).append(DEPLOYMENT)
             if announce:
-                console("%s %s: up to date", self.dep.name, stage)
+                console("%s %s: up to date", self.dep.name, stage.name)
             return True
-        log.info("%s: %s", self.dep.name, stage)
+        log.info("%s: %s", self.dep.name, stage.name)
         error = ""
         try:
-            stages.run_deployment_stage(stage, self.dep, sources)
+            stage.run(ctx)
         except Exception as exc:  # reported in the summary; the other deployments still run
             error = stages.describe(exc)
-            trace_log.info("%s %s failed:\n%s", self.dep.name, stage, traceback.format_exc())
-        outputs = [] if error else stages.outputs(stage, self.dep, None)
-        self.manifest.record(None, stage, planned, outputs, self.hashes, seconds=time.perf_counter() - t0, error=error)
+            trace_log.info("%s %s failed:\n%s", self.dep.name, stage.name, traceback.format_exc())
+        outputs = [] if error else stage.outputs(ctx)
+        self.manifest.record(None, stage.name, planned, outputs, self.hashes, seconds=time.perf_counter() - t0,
+                             error=error)
         self.hashes.save()
-        self._timed(stage, t0)
+        self._timed(stage.name, t0)
         if error:
-            self.summary.failed[DEPLOYMENT] = "; ".join(filter(None, [self.summary.failed.get(DEPLOYMENT), f"{stage}: {error}"]))
-            log.error("%s %s FAILED: %s (traceback in %s)", self.dep.name, stage, first_line(error),
+            self.summary.failed[DEPLOYMENT] = "; ".join(filter(None, [self.summary.failed.get(DEPLOYMENT),
+                                                                      f"{stage.name}: {error}"]))
+            log.error("%s %s FAILED: %s (traceback in %s)", self.dep.name, stage.name, first_line(error),
                       self.summary.log_path)
             return False
-        self.summary.ran.setdefault(stage, []).append(DEPLOYMENT)
+        self.summary.ran.setdefault(stage.name, []).append(DEPLOYMENT)
         if announce:
-            console("%s %s: done (%.1f s)", self.dep.name, stage, time.perf_counter() - t0)
+            console("%s %s: done (%.1f s)", self.dep.name, stage.name, time.perf_counter() - t0)
         return True
 
-    def mission_stage(self, stage: str, missions: Sequence[str]) -> list[str]:
+    def mission_stage(self, stage: Stage, missions: Sequence[str]) -> list[str]:
         """Run one stage for the missions that are stale; returns those now up to date."""
         t0 = time.perf_counter()
         good: list[str] = []
         stale = []
         for m in missions:
-            planned = self.manifest.plan(stage, stages.inputs(stage, self.dep, m, self.sources.get(m, ())),
-                                         stages.params(stage, self.dep), self.hashes)
-            if self.manifest.fresh(m, stage, planned, self.hashes):
-                self.summary.skipped.setdefault(stage, []).append(m)
+            ctx = StageContext(self.dep, m, self.sources.get(m, ()))
+            planned = self.manifest.plan(stage.name, stage.inputs(ctx), stage.params(ctx), self.hashes)
+            if self.manifest.fresh(m, stage.name, planned, self.hashes, check_content=stage.check_content):
+                self.summary.skipped.setdefault(stage.name, []).append(m)
                 good.append(m)
             else:
-                stale.append((m, planned))
-        futures = self.executor.submit_all(stages.run_task, [(stage, self.dep, m, self.sources.get(m, ()))
-                                                             for m, _ in stale])
+                stale.append((ctx, planned))
+        futures = self.executor.submit_all(stages.run_task, [(stage, ctx) for ctx, _ in stale])
         pending = dict(zip(futures, stale))
         done = self.executor.as_completed(pending)
-        for fut in progress(done, desc=f"{self.dep.name} {stage}", total=len(pending), unit="missions"):
-            m, planned = pending[fut]
+        for fut in progress(done, desc=f"{self.dep.name} {stage.name}", total=len(pending), unit="missions"):
+            ctx, planned = pending[fut]
+            m = ctx.mission
             try:
                 res: stages.TaskResult = fut.result()
             except Exception as exc:  # the worker died or could not run the task
-                res = stages.TaskResult(stage, m, 0.0, error=stages.describe(exc))
+                res = stages.TaskResult(stage.name, m, 0.0, error=stages.describe(exc))
             if hasattr(fut, "release"):  # dask: the cluster may forget the task now
                 fut.release()
-            outputs = stages.outputs(stage, self.dep, m) if res.ok else []
-            self.manifest.record(m, stage, planned, outputs, self.hashes, seconds=res.seconds, error=res.error,
+            outputs = stage.outputs(ctx) if res.ok else []
+            self.manifest.record(m, stage.name, planned, outputs, self.hashes, seconds=res.seconds, error=res.error,
                                  info=res.info)
             if res.ok:
-                self.summary.ran.setdefault(stage, []).append(m)
+                self.summary.ran.setdefault(stage.name, []).append(m)
                 good.append(m)
             else:
-                self.summary.failed[m] = f"{stage}: {res.error}"
-                log.error("%s %s %s FAILED: %s (traceback in %s)", self.dep.name, m, stage, first_line(res.error),
+                self.summary.failed[m] = f"{stage.name}: {res.error}"
+                log.error("%s %s %s FAILED: %s (traceback in %s)", self.dep.name, m, stage.name, first_line(res.error),
                           self.summary.log_path)
                 if res.trace:
-                    trace_log.info("%s %s %s failed:\n%s", self.dep.name, m, stage, res.trace)
+                    trace_log.info("%s %s %s failed:\n%s", self.dep.name, m, stage.name, res.trace)
         self.hashes.save()
         n_run = len(pending)
         pending.clear()  # no future is held past this point: recycling the cluster loses nothing
         del futures, done
         if n_run:
             self.executor.recycle()  # memory stays bounded by the largest mission, not their number
-            self._timed(stage, t0)
+            self._timed(stage.name, t0)
         if missions:
             n_bad = n_run - (len(good) - (len(missions) - len(stale)))
-            console("%s %s: %d mission(s) run, %d up to date%s (%.1f s)", self.dep.name, stage,
+            console("%s %s: %d mission(s) run, %d up to date%s (%.1f s)", self.dep.name, stage.name,
                     n_run - n_bad, len(missions) - len(stale), f", {n_bad} FAILED" if n_bad else "",
                     time.perf_counter() - t0)
         return [m for m in missions if m in good]
@@ -229,11 +233,11 @@ class _DeploymentRun:
     def missions(self) -> list[str]:
         """Mission ids of the archive (``group_by_mission``), narrowed by gliders and ``only``."""
         from pipeline.ingest import group_by_mission
-        from pipeline.ingest.files import glider_of, previous_missions
+        from pipeline.ingest.files import DEPLOYMENT_KEY, UNASSIGNED, glider_of, previous_missions
 
         t0 = time.perf_counter()
         groups = group_by_mission(list(self.dep.archive), cache_dirs=list(self.dep.cache_dirs))
-        self.shared = tuple(sorted(set(groups.pop(stages.DEPLOYMENT_KEY, [])) | set(groups.pop(stages.UNASSIGNED, []))))
+        self.shared = tuple(sorted(set(groups.pop(DEPLOYMENT_KEY, [])) | set(groups.pop(UNASSIGNED, []))))
         if self.only is None:
             self.prune(groups)
         ids = [m for m in sorted(groups)
@@ -249,30 +253,42 @@ class _DeploymentRun:
         self._timed("discover", t0)
         return ids
 
+    def _candidates(self, stage: Stage, ok: dict[str, list[str]]) -> list[str]:
+        """The missions a mission stage runs for: those every mission stage before it (its
+        ancestors through ``after``) succeeded for, and that the stage applies to."""
+        ancestors, todo = set(), list(stage.after)
+        while todo:
+            name = todo.pop()
+            if name not in ancestors:
+                ancestors.add(name)
+                todo += registry.get(name).after
+        chosen = [m for m in self.summary.missions if all(m in ok[a] for a in ancestors if a in ok)]
+        applies = [m for m in chosen if stage.applies(StageContext(self.dep, m))]
+        for m in sorted(set(chosen) - set(applies)):
+            log.warning("%s %s: %s does not apply to it (for fetch: no segments); it and the stages after it "
+                        "skip the mission", self.dep.name, m, stage.name)
+        if len(applies) < len(chosen):
+            console("%s: %d of %d missions skip %s and the stages after it (for fetch: no segment)", self.dep.name,
+                    len(chosen) - len(applies), len(chosen), stage.name)
+        return applies
+
     def run(self) -> None:
         s = self.summary
-        if self.dep.simulate is not None and not self.deployment_stage("simulate", check_content=False):
-            return
-        self.dep.layout.remove_legacy()  # an older version's tree would mix schemas in replay/
-        s.missions = self.missions()
-        ingested = self.mission_stage("ingest", s.missions)
-        self.deployment_stage("ingest", self.shared, announce=False)  # a failure is reported; the missions go on
-        if not self.deployment_stage("aggregate"):
-            return
-        self.deployment_stage("forecast")  # a failure is reported; replay then aims without these forecasts
-        ready = [m for m in ingested if stages.has_segments(self.dep, m)]
-        for m in sorted(set(ingested) - set(ready)):
-            log.warning("%s %s: no segments; fetch, replay and export skipped", self.dep.name, m)
-        if len(ready) < len(ingested):
-            console("%s: %d of %d missions have no segment (fetch, replay, export skip them)", self.dep.name,
-                    len(ingested) - len(ready), len(ingested))
-        replayed = self.mission_stage("replay", self.mission_stage("fetch", ready))
-        exported = self.mission_stage("export", replayed)
-        if self.dep.layout.parts(REPLAY):  # after export: its pages link the replays
-            self.deployment_stage("report")
-        self.mission_stage("verify", exported)
-        if self.dep.layout.parts(REPLAY):
-            self.deployment_stage("og1")
+        ok: dict[str, list[str]] = {}  # mission stage -> the missions now up to date
+        discovered = False
+        for stage in registry.ordered():
+            if stage.scope == "deployment":
+                if not stage.applies(StageContext(self.dep)):
+                    continue
+                if not self.deployment_stage(stage) and stage.required:
+                    return
+                continue
+            if not discovered:
+                self.dep.layout.remove_legacy()  # an older version's tree would mix schemas in replay/
+                s.missions, discovered = self.missions(), True
+            ok[stage.name] = self.mission_stage(stage, self._candidates(stage, ok))
+            if stage.shared:  # a failure is reported; the missions go on
+                self.deployment_stage(stage, self.shared, announce=False)
         for m in s.missions_skipped():
             log.info("%s %s: nothing to do", self.dep.name, m)
         lay = self.dep.layout
@@ -329,7 +345,7 @@ def run(descriptors: Sequence[Path | Deployment], out: Path | None = None, sched
         One :class:`DeploymentSummary` per descriptor; ``ok`` is False when anything failed.
     """
     t0 = time.perf_counter()
-    code_version.cache_clear()  # the source may have changed since this process last ran
+    registry.clear_versions()  # the source may have changed since this process last ran
     summary = RunSummary()
     items: list[Path | Deployment] = []
     for d in descriptors:

@@ -2,8 +2,9 @@
 was computed from and what it wrote, so a re-run recomputes only what is stale.
 
 An entry's ``key`` is the SHA-256 of its input files' contents, its parameters, the code version
-of the stage (SHA-256 of the source files of the packages it runs, see :data:`STAGE_CODE`) and the
-versions of the tools that shape its outputs (:data:`STAGE_TOOLS`). A stage is fresh when its
+of the stage (SHA-256 of the source files its run function reaches through imports) and the
+versions of the tools that shape its outputs (the distributions it imports), both derived from
+the stage's declaration (:func:`pipeline.run.registry.code_version`, ``tool_versions``). A stage is fresh when its
 entry succeeded, its key is unchanged and every output it recorded is still there with the same
 content, verified by hashing it again at every run (outputs are never trusted by their mtime).
 Input files are hashed by content; their hashes are cached by ``(size, mtime_ns)`` in
@@ -13,9 +14,6 @@ re-hash and changes nothing). Only the driver writes these files, atomically (:m
 
 from __future__ import annotations
 
-import functools
-import hashlib
-import importlib.metadata
 import json
 import os
 import time
@@ -26,62 +24,9 @@ from typing import Any
 from pipeline.io import digest_json as digest
 from pipeline.io import read_json, sha256_file, write_json
 from pipeline.layout import DeploymentLayout
+from pipeline.run.registry import code_version, tool_versions
 
-PACKAGE = Path(__file__).resolve().parents[1]
-#: shared modules every stage's code version includes
-CORE = ("__init__.py", "types.py", "errors.py", "config.py", "schema.py", "geo.py", "io.py", "layout.py")
-#: sub-packages of ``pipeline`` whose source makes up each stage's code version
-STAGE_CODE: dict[str, tuple[str, ...]] = {
-    "simulate": ("sim", "ocean", "replay", "glider"),
-    "ingest": ("ingest",),
-    "aggregate": ("ingest",),
-    "forecast": ("aiming",),
-    "fetch": ("ocean",),
-    "replay": ("replay", "ocean", "glider", "aiming"),
-    "report": ("reports", "replay"),
-    "export": ("export",),
-    "og1": ("export",),
-    "verify": ("export",),
-}
-#: distributions whose versions shape each stage's outputs
-STAGE_TOOLS: dict[str, tuple[str, ...]] = {
-    "simulate": ("numpy", "netCDF4", "pyproj"),
-    "ingest": ("dbdreader", "numpy", "pandas", "pyarrow"),
-    "aggregate": ("pandas", "pyarrow"),
-    "forecast": ("numpy", "pandas", "pyarrow"),
-    "fetch": ("xarray", "netCDF4", "numpy"),
-    "replay": ("numpy", "scipy", "numba", "pyproj", "pandas", "pyarrow"),
-    "report": ("pandas", "matplotlib"),
-    "export": ("rerun-sdk", "foxglove-sdk", "mcap"),
-    "og1": ("netCDF4", "pandas"),
-    "verify": ("rerun-sdk", "mcap"),
-}
 MANIFEST_VERSION = 1
-
-
-
-@functools.cache
-def code_version(stage: str) -> str:
-    """SHA-256 over the relative paths and contents of the stage's source files."""
-    files = [PACKAGE / f for f in CORE] + sorted(
-        p for pkg in STAGE_CODE[stage] for p in (PACKAGE / pkg).rglob("*.py"))
-    h = hashlib.sha256()
-    for f in files:
-        if f.is_file():
-            h.update(str(f.relative_to(PACKAGE)).encode() + b"\0" + f.read_bytes() + b"\0")
-    return h.hexdigest()
-
-
-@functools.cache
-def tool_versions(stage: str) -> dict[str, str]:
-    """Installed versions of the stage's tools (``"absent"`` when not installed)."""
-    out = {}
-    for dist in STAGE_TOOLS[stage]:
-        try:
-            out[dist] = importlib.metadata.version(dist)
-        except importlib.metadata.PackageNotFoundError:
-            out[dist] = "absent"
-    return out
 
 
 class HashCache:
