@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from pipeline.errors import ConfigError
+from pipeline.errors import ConfigError, DataError
 from pipeline.io import atomic_path
 from pipeline.ocean.base import Sample
 from pipeline.ocean.source import open_reader, spec_from_argument
@@ -33,22 +33,22 @@ def sample_csv(source: str, points: Path, out: Path, kind: OceanKind | None = No
         Product shape (default: detected).
     """
     if not points.is_file():
-        raise ConfigError(f"{points} not found")
+        raise DataError(f"{points} not found")
     try:
         df = pd.read_csv(points)
     except (ValueError, pd.errors.ParserError) as exc:
-        raise ConfigError(f"{points}: not a readable CSV file ({exc})") from exc
+        raise DataError(f"{points}: not a readable CSV file ({exc})") from exc
     missing = [c for c in COLUMNS if c not in df.columns]
     if missing:
-        raise ConfigError(f"{points}: missing column(s) {missing}; need {', '.join(COLUMNS)}")
+        raise DataError(f"{points}: missing column(s) {missing}; need {', '.join(COLUMNS)}")
     try:
         times = utc_ns(df["time_utc"])
     except (ValueError, TypeError) as exc:
-        raise ConfigError(f"{points}: time_utc must be ISO 8601 times ({exc})") from exc
+        raise DataError(f"{points}: time_utc must be ISO 8601 times ({exc})") from exc
     try:
         lat, lon, depth = (df[c].to_numpy(float) for c in ("lat_deg", "lon_deg", "depth_m"))
     except ValueError as exc:
-        raise ConfigError(f"{points}: lat_deg, lon_deg and depth_m must be numbers ({exc})") from exc
+        raise DataError(f"{points}: lat_deg, lon_deg and depth_m must be numbers ({exc})") from exc
     spec = spec_from_argument(source, kind)
     if spec.location not in ("file", "glob", "directory", "opendap"):
         raise ConfigError(f"{source}: a {spec.location} source cannot be sampled directly; fetch it first")

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import xarray as xr
 
-from pipeline.errors import ConfigError
+from pipeline.errors import OceanDataError
 from pipeline.ocean.base import LEVELS_CUT_ATTR
 from pipeline.ocean.gridded import GriddedReader, Levels, Snapshot
 from pipeline.ocean.roms import decode_times, velocity_scale, where_of
@@ -40,7 +40,7 @@ def _find(ds: xr.Dataset, what: str, kind: str, options: dict, required: bool = 
     if order:
         return order[0]
     if required:
-        raise ConfigError(f"{ds.encoding.get('source', 'dataset')}: no {what} variable (names {names}, "
+        raise OceanDataError(f"{ds.encoding.get('source', 'dataset')}: no {what} variable (names {names}, "
                           f"standard_name {std}); pass options {what}=NAME")
     return None
 
@@ -61,7 +61,7 @@ def open_product(ds: xr.Dataset, name: str, kind: str = "depth_level", options: 
     ddim = ds[dn].dims[0] if dn is not None and ds[dn].dims and ds[dn].dims[0] in u_var.dims else None
     order = (tdim,) + ((ddim,) if ddim else ()) + spatial
     if set(order) != set(u_var.dims) or len(spatial) != 2:
-        raise ConfigError(f"{where}: {un} has dims {u_var.dims}; expected (time, [depth,] y, x)")
+        raise OceanDataError(f"{where}: {un} has dims {u_var.dims}; expected (time, [depth,] y, x)")
     assumed: dict = {}
     scale = {var.name: velocity_scale(var, where, assumed) for var in (u_var, v_var)}
     vertical = None
@@ -73,7 +73,7 @@ def open_product(ds: xr.Dataset, name: str, kind: str = "depth_level", options: 
         flip = bool(depths[0] > depths[-1])
         depths = depths[::-1] if flip else depths
         if np.any(np.diff(depths) <= 0):
-            raise ConfigError(f"{where}: depth levels {dn} must be strictly monotonic")
+            raise OceanDataError(f"{where}: depth levels {dn} must be strictly monotonic")
         vertical = Levels(depths, cut_bottom=int(ds.attrs.get(LEVELS_CUT_ATTR, 0)) > 0)
     else:
         assumed["depth"] = f"{un}/{vn} have one or no level: the same current is used at every depth"
@@ -95,7 +95,7 @@ def open_product(ds: xr.Dataset, name: str, kind: str = "depth_level", options: 
     water = np.isfinite(surface) & np.isfinite(surface_v)
     times = decode_times(ds[tn], where)
     if np.any(np.diff(times) <= np.timedelta64(0)):
-        raise ConfigError(f"{where}: {tn} must be strictly increasing")
+        raise OceanDataError(f"{where}: {tn} must be strictly increasing")
     attrs = {"source": name, "kind": kind, "variables": [un, vn], "assumed": assumed,
              "synthetic": str(ds.attrs.get("synthetic", "")), "coords": [tn, dn, latn, lonn],
              "dims": {"time": tdim, "depth": ddim, "y": spatial[0], "x": spatial[1]},

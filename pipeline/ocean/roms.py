@@ -20,7 +20,7 @@ import numpy as np
 import xarray as xr
 
 from pipeline import geo
-from pipeline.errors import ConfigError
+from pipeline.errors import OceanDataError
 from pipeline.log import get_logger
 from pipeline.ocean.base import LEVELS_CUT_ATTR
 from pipeline.ocean.gridded import GriddedReader, Sigma, Snapshot
@@ -59,7 +59,7 @@ def velocity_scale(var: xr.DataArray, where: str, assumed: dict) -> float:
     """Factor taking a current variable to m/s, from its ``units`` attribute (m/s, cm/s, knots).
 
     A variable without ``units`` is taken as m/s and says so in ``assumed``; units that are not
-    a speed this reader knows raise ConfigError (nothing is guessed silently).
+    a speed this reader knows raise OceanDataError (nothing is guessed silently).
     """
     raw = var.attrs.get("units")
     if raw is None:
@@ -67,7 +67,7 @@ def velocity_scale(var: xr.DataArray, where: str, assumed: dict) -> float:
         return 1.0
     key = " ".join(str(raw).lower().split())
     if key not in VELOCITY_UNITS:
-        raise ConfigError(f"{where}: {var.name} has units {raw!r}, not a speed this reader knows (m s-1, cm s-1, "
+        raise OceanDataError(f"{where}: {var.name} has units {raw!r}, not a speed this reader knows (m s-1, cm s-1, "
                           "knots); fix the file's attribute")
     return VELOCITY_UNITS[key]
 
@@ -75,32 +75,32 @@ def velocity_scale(var: xr.DataArray, where: str, assumed: dict) -> float:
 def decode_times(var: xr.DataArray, where: str) -> np.ndarray:
     """Decode a CF time variable (numbers + ``units`` + ``calendar``) to datetime64[ns] UTC.
 
-    Raises ConfigError naming the file and the variable for units that are not ``<step> since
+    Raises OceanDataError naming the file and the variable for units that are not ``<step> since
     <date>``, values that are not finite, and times that do not decode or lie outside 1900..2200.
     """
     if np.issubdtype(var.dtype, np.datetime64):
         return var.values.astype("datetime64[ns]")
     units = var.attrs.get("units") or var.encoding.get("units")
     if not units or " since " not in units:
-        raise ConfigError(f"{where}: time variable {var.name!r} has no 'units' like 'seconds since 1970-01-01'; "
+        raise OceanDataError(f"{where}: time variable {var.name!r} has no 'units' like 'seconds since 1970-01-01'; "
                           "fix the file's attributes")
     step = str(units).split(" since ", 1)[0].strip().lower()
     if step not in _TIME_STEPS:
-        raise ConfigError(f"{where}: time variable {var.name!r} counts in {step!r} ({units!r}); expected seconds, "
+        raise OceanDataError(f"{where}: time variable {var.name!r} counts in {step!r} ({units!r}); expected seconds, "
                           "minutes, hours or days since a date")
     calendar = var.attrs.get("calendar") or var.encoding.get("calendar") or "standard"
     values = np.asarray(var.values, float)
     if not np.isfinite(values).all():
-        raise ConfigError(f"{where}: time variable {var.name!r} holds values that are not finite")
+        raise OceanDataError(f"{where}: time variable {var.name!r} holds values that are not finite")
     try:
         dates = cftime.num2date(values, units, calendar, only_use_cftime_datetimes=False,
                                 only_use_python_datetimes=True)
         out = np.array([np.datetime64(d.replace(tzinfo=None), "ns") for d in np.atleast_1d(dates)])
     except (ValueError, OverflowError, TypeError, AttributeError) as exc:
-        raise ConfigError(f"{where}: time variable {var.name!r} ({units!r}, calendar {calendar!r}) does not decode "
+        raise OceanDataError(f"{where}: time variable {var.name!r} ({units!r}, calendar {calendar!r}) does not decode "
                           f"to dates ({type(exc).__name__}: {exc})") from None
     if out.size and (out.min() < _TIME_RANGE[0] or out.max() >= _TIME_RANGE[1]):
-        raise ConfigError(f"{where}: time variable {var.name!r} ({units!r}) decodes to {out.min()}..{out.max()}, "
+        raise OceanDataError(f"{where}: time variable {var.name!r} ({units!r}) decodes to {out.min()}..{out.max()}, "
                           "outside 1900..2200; fix its values or units")
     return out
 
@@ -123,7 +123,7 @@ def _scalar(ds: xr.Dataset, name: str, options: dict, assumed: dict, default: An
     if name in ds.attrs:
         return ds.attrs[name]
     if default is None:
-        raise ConfigError(f"{where}: ROMS parameter {name!r} is missing; pass it in the source options "
+        raise OceanDataError(f"{where}: ROMS parameter {name!r} is missing; pass it in the source options "
                           f"(e.g. options={{'{name}': ...}})")
     assumed[name] = default
     log.warning("%s: ROMS parameter %s missing, assumed %r", where, name, default)
@@ -142,7 +142,7 @@ def _vertical(ds: xr.Dataset, h: np.ndarray, options: dict, assumed: dict, where
                         float(_scalar(ds, "theta_b", options, assumed, where=where)))
     hc = float(_scalar(ds, "hc", options, assumed, where=where))
     if s[0] > s[-1]:
-        raise ConfigError(f"{where}: s_rho must increase from the bottom (-1) to the surface (0)")
+        raise OceanDataError(f"{where}: s_rho must increase from the bottom (-1) to the surface (0)")
     return Sigma(s, cs, h, hc, vt, cut_bottom=int(ds.attrs.get(LEVELS_CUT_ATTR, 0)) > 0)
 
 
@@ -164,22 +164,22 @@ def open_roms(ds: xr.Dataset, name: str, options: dict | None = None) -> Gridded
     where = where_of(ds, name)
     for req in ("lat_rho", "lon_rho", "ocean_time"):
         if req not in ds.variables:
-            raise ConfigError(f"{where}: not a ROMS file (no {req!r}); give kind='depth_level' or 'cf' if it is gridded")
+            raise OceanDataError(f"{where}: not a ROMS file (no {req!r}); give kind='depth_level' or 'cf' if it is gridded")
     lat = np.asarray(ds["lat_rho"].values, float)
     lon = np.asarray(ds["lon_rho"].values, float)
     if np.nanmax(np.abs(lat)) > 90 or np.nanmax(np.abs(lon)) > 360:
-        raise ConfigError(f"{where}: lat_rho/lon_rho are not degrees (|lat| <= 90, |lon| <= 360)")
+        raise OceanDataError(f"{where}: lat_rho/lon_rho are not degrees (|lat| <= 90, |lon| <= 360)")
     ny, nx = lat.shape
     uname, vname = options.pop("u", None), options.pop("v", None)
     if uname is None:
         pair = next((p for p in _UV_NAMES if p[0] in ds.variables and p[1] in ds.variables), None)
         if pair is None:
-            raise ConfigError(f"{where}: no u/v currents found (tried {_UV_NAMES}); pass options u=..., v=...")
+            raise OceanDataError(f"{where}: no u/v currents found (tried {_UV_NAMES}); pass options u=..., v=...")
         uname, vname = pair
     u_var, v_var = ds[uname], ds[vname]
     u_scale, v_scale = (np.float32(velocity_scale(x, where, assumed)) for x in (u_var, v_var))
     if u_var.shape[-2:] != (ny, nx - 1) or v_var.shape[-2:] != (ny - 1, nx):
-        raise ConfigError(f"{where}: {uname}{u_var.shape} / {vname}{v_var.shape} are not on the C-grid of "
+        raise OceanDataError(f"{where}: {uname}{u_var.shape} / {vname}{v_var.shape} are not on the C-grid of "
                           f"rho {lat.shape} (u: eta_rho x xi_rho-1, v: eta_rho-1 x xi_rho)")
     water = _mask(ds, "mask_rho", np.ones(lat.shape, bool))
     if "mask_rho" not in ds.variables:
@@ -199,7 +199,7 @@ def open_roms(ds: xr.Dataset, name: str, options: dict | None = None) -> Gridded
     if three_d:
         h = np.asarray(ds["h"].values, float) if "h" in ds.variables else None
         if h is None:
-            raise ConfigError(f"{where}: 3-D currents need the bathymetry 'h'; add the grid file's h")
+            raise OceanDataError(f"{where}: 3-D currents need the bathymetry 'h'; add the grid file's h")
         vertical = _vertical(ds, h, options, assumed, where)
     else:
         assumed["depth"] = f"{uname}/{vname} have no levels: the same current is used at every depth"
@@ -228,7 +228,7 @@ def open_roms(ds: xr.Dataset, name: str, options: dict | None = None) -> Gridded
     times = decode_times(ds["ocean_time"], where)
     order = np.argsort(times, kind="stable")
     if np.any(order != np.arange(times.size)) or np.any(np.diff(times[order]) == np.timedelta64(0)):
-        raise ConfigError(f"{where}: ocean_time must be strictly increasing")
+        raise OceanDataError(f"{where}: ocean_time must be strictly increasing")
     synthetic_attr = str(ds.attrs.get("synthetic", ""))
     attrs = {"source": name, "kind": "roms", "variables": [uname, vname], "assumed": assumed,
              "vtransform": vertical.vtransform if vertical else None, "synthetic": synthetic_attr,

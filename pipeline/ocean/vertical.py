@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pipeline.errors import ConfigError
+from pipeline.errors import OceanDataError
 
 
 def s_levels(n_levels: int, *, w: bool = False) -> np.ndarray:
@@ -48,7 +48,7 @@ def stretching(s: np.ndarray, vstretching: int, theta_s: float, theta_b: float) 
         if theta_b > 0:
             c = (np.exp(theta_b * c) - 1.0) / (1.0 - np.exp(-theta_b))
         return c
-    raise ConfigError(f"Vstretching {vstretching!r} is not supported (1-4); set it in the file or the reader options")
+    raise OceanDataError(f"Vstretching {vstretching!r} is not supported (1-4); set it in the file or the reader options")
 
 
 def z_of(s, cs, h_m, zeta_m, hc_m: float, vtransform: int) -> np.ndarray:
@@ -60,7 +60,7 @@ def z_of(s, cs, h_m, zeta_m, hc_m: float, vtransform: int) -> np.ndarray:
     if vtransform == 2:
         z0 = (hc_m * s + h_m * cs) / (hc_m + h_m)
         return zeta_m + (zeta_m + h_m) * z0
-    raise ConfigError(f"Vtransform {vtransform!r} is not supported (1 or 2); set it in the file or the reader options")
+    raise OceanDataError(f"Vtransform {vtransform!r} is not supported (1 or 2); set it in the file or the reader options")
 
 
 def z_levels(s: np.ndarray, cs: np.ndarray, h_m, zeta_m, hc_m: float, vtransform: int) -> np.ndarray:
