@@ -15,6 +15,7 @@ from __future__ import annotations
 import functools
 import hashlib
 import importlib.metadata
+import importlib.util
 import inspect
 import re
 import sys
@@ -79,9 +80,16 @@ def _package_of(module: str, path: Path) -> str:
 
 
 def _home(module: str) -> Path | None:
-    """The source file of an imported module (the defining module of a stage's function)."""
-    path = getattr(sys.modules.get(module), "__file__", None)
-    return Path(path).resolve() if path and str(path).endswith(".py") else (_file(module))
+    """The source file of a root's module: a ``pipeline`` module, one already imported (the module
+    defining a stage's function), or one found on the path (an export writer named by string)."""
+    path = _file(module) or getattr(sys.modules.get(module), "__file__", None)
+    if path is None and not module.startswith("pipeline."):
+        try:
+            spec = importlib.util.find_spec(module)
+        except (ImportError, ValueError):
+            spec = None
+        path = spec.origin if spec else None
+    return Path(path).resolve() if path and str(path).endswith(".py") else None
 
 
 @functools.cache
@@ -91,8 +99,10 @@ def _closure(roots: tuple[Callable | str, ...]) -> tuple[frozenset[Path], frozen
     module's file is included) or a module name (the module and everything it imports)."""
     files: set[Path] = set()
     todo: list[str] = []
+    local: set[str] = set()  # the top-level packages of roots outside pipeline (tests/): not tools
     for root in roots:
         module = root if isinstance(root, str) else root.__module__
+        local.add(module.split(".")[0])
         home = _home(module)
         if home is None:
             continue
@@ -112,7 +122,7 @@ def _closure(roots: tuple[Callable | str, ...]) -> tuple[frozenset[Path], frozen
         seen.add(name)
         parts = name.split(".")
         if parts[0] != "pipeline":
-            if parts[0] not in sys.stdlib_module_names and _home(name) not in files:
+            if parts[0] not in sys.stdlib_module_names and parts[0] not in local:
                 third.add(parts[0])
             continue
         if name == ORCHESTRATION or name.startswith(ORCHESTRATION + "."):

@@ -7,7 +7,8 @@ the IOOS Glider DAC depth-averaged current per glider (``netcdf/``).
 
 The writers' names are imported on first use, so that ``pipeline.export.formats`` (the format
 choices of ``glider-replay export --help``) loads without the writers; ``verify`` (light) is
-imported here, since the name of its function would otherwise be taken by its module."""
+imported here, since the name of its function would otherwise be taken by its module. Code that
+a stage's code version is derived from imports the defining modules (``pipeline.export.stage``)."""
 
 from __future__ import annotations
 

@@ -240,7 +240,7 @@ register(Stage(
 
 # -- export, report ----------------------------------------------------------------------------
 def _export(ctx: StageContext) -> StageResult:
-    from pipeline.export import export
+    from pipeline.export.stage import export
 
     return StageResult(tuple(export(ctx.dep.deployment_dir, missions=[ctx.mission])))
 
@@ -288,7 +288,7 @@ register(Stage(
 
 # -- verify, og1 ------------------------------------------------------------------------------
 def _verify(ctx: StageContext) -> StageResult:
-    from pipeline.export import verify
+    from pipeline.export.verify import verify
 
     paths = _exported(ctx)
     problems = verify(paths)
@@ -310,7 +310,7 @@ register(Stage(
 
 
 def _og1(ctx: StageContext) -> StageResult:
-    from pipeline.export import export_og1
+    from pipeline.export.og1 import export_og1
 
     return StageResult(tuple(export_og1(ctx.dep.deployment_dir)))
 

@@ -102,3 +102,17 @@ def test_a_toy_export_format_through_the_cli(tiny, toys, tmp_path, capsys):
     (dep / "replays" / f"{mission}.aims.csv").write_text("x\n")
     assert main(["verify", str(dep / "replays" / f"{mission}.aims.csv")]) == 1
     assert "expected ['segment_id'" in capsys.readouterr().err
+
+
+def test_a_stages_code_is_what_its_run_function_reaches():
+    def files(stage: str) -> set[str]:
+        s = registry.get(stage)
+        return {p.relative_to(PACKAGE).as_posix() for p in code_files([s.run, *s.code()]) if p.is_relative_to(PACKAGE)}
+
+    export, replay = files("export"), files("replay")
+    assert {"export/stage.py", "export/rerun_writer.py", "export/mcap_writer.py", "export/frames.py"} <= export
+    assert {"replay/stage.py", "glider/solver.py", "aiming/base.py"} <= replay
+    assert not any(f.startswith("replay/") for f in export) and not any(f.startswith("export/") for f in replay)
+    assert not any(f.startswith("run/") and f != "run/stages.py" for f in export | replay)  # not the driver
+    assert {"rerun-sdk", "foxglove-sdk"} <= set(registry.tool_versions("export"))
+    assert "numba" in registry.tool_versions("replay") and "rerun-sdk" not in registry.tool_versions("replay")
