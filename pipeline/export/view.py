@@ -9,7 +9,7 @@ import sys
 import time
 from pathlib import Path
 
-from pipeline.errors import ConfigError, PipelineError
+from pipeline.errors import ConfigError, ExportError
 from pipeline.export.verify import replay_files, rerun_cli
 from pipeline.io import atomic_path
 
@@ -26,7 +26,7 @@ def find_recording(out: Path, deployment: str | None = None, mission: str | None
 
     Raises
     ------
-    PipelineError
+    ExportError
         Nothing matches; the message lists the recordings that exist.
     """
     out = Path(out)
@@ -37,7 +37,7 @@ def find_recording(out: Path, deployment: str | None = None, mission: str | None
     chosen = [p for p in found if mission is None or p.stem == mission]
     if not chosen:
         have = ", ".join(f"{p.parents[1].name}/{p.stem}" for p in found) or "none"
-        raise PipelineError(f"{base}: no replay recording{f' for mission {mission}' if mission else ''} "
+        raise ExportError(f"{base}: no replay recording{f' for mission {mission}' if mission else ''} "
                             f"(recordings there: {have}); run `python -m pipeline export DIR/DEPLOYMENT` first")
     return chosen[0]
 
@@ -89,7 +89,7 @@ def screenshot(rrd: Path, png: Path) -> Path:
         client = ViewerClient.spawn(headless=True, port=_free_port(), hide_welcome_screen=True,
                                     executable_path=rerun_cli())
     except Exception as exc:  # the viewer's own errors (no graphics adapter, port taken)
-        raise PipelineError(f"{rrd}: could not start a headless Rerun viewer ({exc}); a Vulkan driver is "
+        raise ExportError(f"{rrd}: could not start a headless Rerun viewer ({exc}); a Vulkan driver is "
                             "needed: apt-get install -y mesa-vulkan-drivers") from exc
     finally:
         if saved is None:
@@ -104,7 +104,7 @@ def screenshot(rrd: Path, png: Path) -> Path:
                 break
             prev = image
         if not image:
-            raise PipelineError(f"{rrd}: the headless viewer returned no image")
+            raise ExportError(f"{rrd}: the headless viewer returned no image")
     finally:
         client.quit()
     with atomic_path(png) as tmp:

@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from pipeline.errors import PipelineError
+from pipeline.errors import ExportError, PipelineError
 from pipeline.io import read_json
 from pipeline.layout import INGEST_PARTS, UNASSIGNED, files_under
 from pipeline.run.registry import Stage, StageContext, StageResult, register
@@ -293,7 +293,7 @@ def _verify(ctx: StageContext) -> StageResult:
     paths = _exported(ctx)
     problems = verify(paths)
     if problems:
-        raise PipelineError("; ".join(problems))
+        raise ExportError("; ".join(problems))
     return StageResult(counts={"verified": [p.name for p in paths]})
 
 
