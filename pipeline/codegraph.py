@@ -4,10 +4,10 @@ A stage's code version is the SHA-256 over the source files of the modules its r
 reaches through imports: the imports written in the function's body (the deferred imports of
 an adapter) and at the top of the module that defines it, then, transitively, every import of
 every reached module of the project (``pipeline`` and the defining module's own file), and the
-``__init__.py`` of each package on the way; not the driver's package (:data:`ORCHESTRATION`). The distributions whose versions shape the outputs
-are the third-party top-level packages reached, mapped to their distributions by
-:func:`importlib.metadata.packages_distributions`, plus what the stage declares (a tool it runs
-as a program, for example).
+``__init__.py`` of each package on the way; not the driver's package (:data:`ORCHESTRATION`).
+The distributions whose versions shape the outputs are the third-party top-level packages
+reached, mapped to their distributions (:func:`distribution_of`), plus what the stage declares
+(a tool it runs as a program, for example).
 """
 
 from __future__ import annotations
@@ -71,8 +71,14 @@ def _file(module: str) -> Path | None:
 
 
 @functools.cache
+def _source(path: Path) -> bytes:
+    """A source file's bytes, read once per run (:func:`clear`)."""
+    return path.read_bytes()
+
+
+@functools.cache
 def _file_imports(path: Path, package: str) -> frozenset[str]:
-    return frozenset(_imports(path.read_text(), package))
+    return frozenset(_imports(_source(path).decode(), package))
 
 
 def _package_of(module: str, path: Path) -> str:
@@ -111,7 +117,7 @@ def _closure(roots: tuple[Callable | str, ...]) -> tuple[frozenset[Path], frozen
         if isinstance(root, str):
             todo += sorted(_file_imports(home, package))
         else:
-            todo += sorted(_imports(home.read_text(), package, top_level=True))
+            todo += sorted(_imports(_source(home).decode(), package, top_level=True))
             todo += sorted(_imports(inspect.getsource(root), package))
     seen: set[str] = set()
     third: set[str] = set()
@@ -137,8 +143,37 @@ def _closure(roots: tuple[Callable | str, ...]) -> tuple[frozenset[Path], frozen
 
 
 @functools.cache
-def _distributions() -> dict[str, list[str]]:
-    return importlib.metadata.packages_distributions()
+def distribution_of(top: str) -> tuple[str, str] | None:
+    """The installed distribution that provides the top-level package ``top`` and its version
+    (None: none, e.g. not installed). The distribution of the same name first (numpy); else the
+    ``*.dist-info`` folders beside the package whose ``top_level.txt`` or ``RECORD`` lists it
+    (rerun -> rerun-sdk, PIL -> pillow), those whose name contains ``top`` read first. The same
+    answer as :func:`importlib.metadata.packages_distributions`, which reads every
+    distribution's RECORD (0.4 s, most of a no-op run's planning)."""
+    try:
+        return _name_version(importlib.metadata.distribution(top))
+    except importlib.metadata.PackageNotFoundError:
+        pass
+    try:
+        spec = importlib.util.find_spec(top)
+    except (ImportError, ValueError):
+        return None
+    if spec is None:
+        return None
+    locations = list(spec.submodule_search_locations or []) or ([spec.origin] if spec.origin else [])
+    for site in sorted({Path(loc).parent for loc in locations}):
+        infos = sorted(site.glob("*.dist-info"), key=lambda d: top.lower() not in d.name.lower())
+        for info in infos:
+            listed = (info / "top_level.txt").read_text().split() if (info / "top_level.txt").is_file() else []
+            record = (info / "RECORD").read_text() if not listed and (info / "RECORD").is_file() else ""
+            if top in listed or re.search(rf"^{re.escape(top)}(/|\.py,|\.[^/,]*\.so,)", record, re.MULTILINE):
+                return _name_version(importlib.metadata.Distribution.at(info))
+    return None
+
+
+def _name_version(dist: importlib.metadata.Distribution) -> tuple[str, str]:
+    meta = dist.metadata  # parsed once for both
+    return meta["Name"], meta["Version"]
 
 
 def _rel(path: Path) -> str:
@@ -154,18 +189,30 @@ def code_digest(roots: Iterable[Callable | str]) -> str:
     """SHA-256 over the relative paths and contents of :func:`code_files`."""
     h = hashlib.sha256()
     for f in code_files(roots):
-        h.update(_rel(f).encode() + b"\0" + f.read_bytes() + b"\0")
+        h.update(_rel(f).encode() + b"\0" + _source(f) + b"\0")
     return h.hexdigest()
 
 
-def tool_names(roots: Iterable[Callable | str], declared: Iterable[str] = ()) -> tuple[str, ...]:
-    """Distributions of the third-party packages the roots import, and ``declared``."""
-    names = {d for top in _closure(tuple(roots))[1] for d in _distributions().get(top, ())}
-    return tuple(sorted(names | set(declared), key=str.lower))
+def tools(roots: Iterable[Callable | str], declared: Iterable[str] = ()) -> dict[str, str]:
+    """Distribution -> installed version of the third-party packages the roots import, and of
+    ``declared`` (``"absent"`` when not installed), sorted by name."""
+    found = dict(d for top in _closure(tuple(roots))[1] if (d := distribution_of(top)))
+    found |= {d: installed_version(d) for d in declared if d not in found}
+    return {d: found[d] for d in sorted(found, key=str.lower)}
+
+
+@functools.cache
+def installed_version(dist: str) -> str:
+    """The installed version of a distribution (``"absent"`` when it is not installed)."""
+    try:
+        return importlib.metadata.version(dist)
+    except importlib.metadata.PackageNotFoundError:
+        return "absent"
 
 
 def clear() -> None:
     """Forget the parsed sources (they may have changed since this process last read them)."""
     _file.cache_clear()
+    _source.cache_clear()
     _closure.cache_clear()
     _file_imports.cache_clear()

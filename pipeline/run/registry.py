@@ -15,7 +15,6 @@ calls :func:`register` (``docs/architecture.md``, "How to add a stage").
 from __future__ import annotations
 
 import functools
-import importlib.metadata
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -187,13 +186,7 @@ def tool_versions(name: str) -> dict[str, str]:
     """Installed versions of the distributions the stage imports or declares (``"absent"`` when
     not installed)."""
     stage = get(name)
-    out = {}
-    for dist in codegraph.tool_names(_roots(stage), stage.tools):
-        try:
-            out[dist] = importlib.metadata.version(dist)
-        except importlib.metadata.PackageNotFoundError:
-            out[dist] = "absent"
-    return out
+    return codegraph.tools(_roots(stage), stage.tools)
 
 
 def clear_versions() -> None:
