@@ -136,6 +136,17 @@ class _DeploymentRun:
     def _timed(self, stage: str, t0: float) -> None:
         self.summary.stage_s[stage] = self.summary.stage_s.get(stage, 0.0) + time.perf_counter() - t0
 
+    def _declared(self, stage: Stage, ctx: StageContext, written: Sequence[Path]) -> list[Path]:
+        """The stage's declared outputs; a warning names what it wrote beyond them (a change to
+        those files would not make it stale)."""
+        declared = stage.outputs(ctx)
+        extra = sorted(set(map(Path, written)) - set(map(Path, declared)))
+        if extra:
+            log.warning("%s %s%s wrote %s, which its outputs() does not declare: the manifest does not track "
+                        "them; declare them in the stage", self.dep.name, stage.name,
+                        f" {ctx.mission}" if ctx.mission else "", ", ".join(map(str, extra[:5])))
+        return declared
+
     def deployment_stage(self, stage: Stage, sources: tuple[Path, ...] = (), *, announce: bool = True) -> bool:
         """Run a deployment-level stage in this process unless fresh; False when it failed.
         ``announce``: its console line (one per stage; off for the second half of a stage)."""
@@ -149,12 +160,13 @@ class _DeploymentRun:
             return True
         log.info("%s: %s", self.dep.name, stage.name)
         error = ""
+        written: tuple[Path, ...] = ()
         try:
-            stage.run(ctx)
+            written = stage.run(ctx).outputs
         except Exception as exc:  # reported in the summary; the other deployments still run
             error = stages.describe(exc)
             trace_log.info("%s %s failed:\n%s", self.dep.name, stage.name, traceback.format_exc())
-        outputs = [] if error else stage.outputs(ctx)
+        outputs = [] if error else self._declared(stage, ctx, written)
         self.manifest.record(None, stage.name, planned, outputs, self.hashes, seconds=time.perf_counter() - t0,
                              error=error)
         self.hashes.save()
@@ -195,7 +207,7 @@ class _DeploymentRun:
                 res = stages.TaskResult(stage.name, m, 0.0, error=stages.describe(exc))
             if hasattr(fut, "release"):  # dask: the cluster may forget the task now
                 fut.release()
-            outputs = stage.outputs(ctx) if res.ok else []
+            outputs = self._declared(stage, ctx, res.outputs) if res.ok else []
             self.manifest.record(m, stage.name, planned, outputs, self.hashes, seconds=res.seconds, error=res.error,
                                  info=res.info)
             if res.ok:

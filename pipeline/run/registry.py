@@ -15,7 +15,7 @@ calls :func:`register` (``docs/architecture.md``, "How to add a stage").
 from __future__ import annotations
 
 import functools
-from collections.abc import Callable, Iterable
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -45,12 +45,12 @@ class StageContext:
 
 @dataclass(frozen=True)
 class StageResult:
-    """What one run of a stage did: the files it wrote, counts for the manifest's ``info``
-    (``{"segments": 12}``) and what it skipped (ids, with the reason in the log)."""
+    """What one run of a stage did: the files it wrote (the driver warns about any its ``outputs``
+    hook does not declare: the manifest would not see them change) and counts for the manifest's
+    ``info`` (``{"segments": 12}``)."""
 
     outputs: tuple[Path, ...] = ()
     counts: dict[str, Any] = field(default_factory=dict)
-    skipped: tuple[str, ...] = ()
 
 
 def _no_params(ctx: StageContext) -> dict[str, Any]:
@@ -196,10 +196,10 @@ def clear_versions() -> None:
     codegraph.clear()
 
 
-def describe(stages: Iterable[Stage] | None = None) -> str:
+def describe() -> str:
     """``name (scope, after ...): summary`` per stage, in order (for ``--help``)."""
     lines = []
-    for s in ordered() if stages is None else stages:
+    for s in ordered():
         after = f", after {', '.join(s.after)}" if s.after else ""
         lines.append(f"{s.name} ({s.scope}{after}): {s.summary}".rstrip(": "))
     return "; ".join(lines)

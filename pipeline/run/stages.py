@@ -41,6 +41,8 @@ class TaskResult:
     seconds: float
     error: str = ""
     info: dict[str, Any] = field(default_factory=dict)
+    #: the files the run says it wrote (:attr:`StageResult.outputs`)
+    outputs: tuple[Path, ...] = ()
     #: the full traceback of an unexpected error (for the run's log file), else ''
     trace: str = ""
 
@@ -76,7 +78,8 @@ def run_task(stage: Stage, ctx: StageContext) -> TaskResult:
         # of the cluster, and no concurrent HDF5 calls in one process (HDF5 is not thread-safe)
         with dask.config.set(scheduler="synchronous"):
             res = stage.run(ctx)
-        return TaskResult(stage.name, ctx.mission or "", time.perf_counter() - t0, info=dict(res.counts))
+        return TaskResult(stage.name, ctx.mission or "", time.perf_counter() - t0, info=dict(res.counts),
+                          outputs=tuple(res.outputs))
     except Exception as exc:  # a bug in a stage fails its mission, not the run
         return TaskResult(stage.name, ctx.mission or "", time.perf_counter() - t0, error=describe(exc),
                           trace=traceback.format_exc())
