@@ -22,7 +22,7 @@ import rerun as rr
 from pipeline.export.frames import load_mission, mission_geometry
 from pipeline.export.mcap_writer import write_mcap
 from pipeline.export.rerun_writer import write_rrd
-from pipeline.export.sample import write_synthetic
+from pipeline.testing.export_sample import write_synthetic
 from pipeline.schema import utc_ns
 
 N_SEGMENTS = 300

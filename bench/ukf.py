@@ -35,11 +35,13 @@ def _best_of(fn, repeat: int) -> float:
 def main() -> None:
     from pipeline.config import UkfNoise
     import pipeline.replay.ukf as ukf
-    from pipeline.replay.ukf import DEPTH_NODE_RATIO, PAPER_SPEED_MPS, fast, model, reference, segment_ellipses
+    from pipeline.config import PAPER_MAX_DEPTH_M, PAPER_PITCH_DEG, PAPER_SPEED_MPS
+    from pipeline.replay.ukf import DEPTH_NODE_RATIO, fast, model, segment_ellipses
+    from pipeline.testing import ukf_reference as reference
 
     print(f"load average before the run: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores "
           "(other processes share the cores: the times scale with it)")
-    su = model.setup(UkfNoise(), max_depth_m=60.0, pitch_deg=26.0, speed_mps=PAPER_SPEED_MPS)
+    su = model.setup(UkfNoise(), max_depth_m=PAPER_MAX_DEPTH_M, pitch_deg=PAPER_PITCH_DEG, speed_mps=PAPER_SPEED_MPS)
     n_full = int(round(FULL_DISTANCE_M / PAPER_SPEED_MPS / su.dt_s))
     t0 = time.perf_counter()
     fast.run(su, np.array([10]))  # compile (or load numba's cache)
@@ -63,15 +65,15 @@ def main() -> None:
     print(f"  covariance after {REF_STEPS} steps, max |fast - filterpy| / sqrt(Pii Pjj) = {diff:.1e} (target 1e-6)")
 
     lengths, depths = _modena_like(np.random.default_rng(5))
-    segment_ellipses(lengths[:2], depths[:2], pitch_deg=26.0, speed_mps=PAPER_SPEED_MPS)  # compile
+    segment_ellipses(lengths[:2], depths[:2], pitch_deg=PAPER_PITCH_DEG, speed_mps=PAPER_SPEED_MPS)  # compile
     ukf._NODES.clear()  # no node kept from an earlier call
     t0 = time.perf_counter()
-    e = segment_ellipses(lengths, depths, pitch_deg=26.0, speed_mps=PAPER_SPEED_MPS)
+    e = segment_ellipses(lengths, depths, pitch_deg=PAPER_PITCH_DEG, speed_mps=PAPER_SPEED_MPS)
     seg_s = time.perf_counter() - t0
     ukf._NODES.clear()
     t0 = time.perf_counter()
     for part_l, part_d in zip(np.split(lengths, MISSION_SPLITS), np.split(depths, MISSION_SPLITS)):
-        segment_ellipses(part_l, part_d, pitch_deg=26.0, speed_mps=PAPER_SPEED_MPS)
+        segment_ellipses(part_l, part_d, pitch_deg=PAPER_PITCH_DEG, speed_mps=PAPER_SPEED_MPS)
     missions_s = time.perf_counter() - t0
     lo = np.floor(np.log(depths) / np.log(DEPTH_NODE_RATIO))  # each segment reads nodes lo and lo + 1
     nodes = np.unique(np.concatenate([lo, lo + 1]))

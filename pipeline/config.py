@@ -10,8 +10,18 @@ from pipeline.errors import ConfigError
 from pipeline.types import OceanKind, OceanLocation, OnboardForm, OnboardSpeed
 
 
-#: A goal waypoint farther than this from L is a bogus or far-off goal (seen in real data: (0, 0)):
-#: fetch keeps it out of the ocean subset's box, the UKF gives it no ellipse.
+#: The paper's flight (Smith et al., "Aiming ..."): horizontal through-water speed 0.75 km/h
+#: (m/s), dive and climb pitch (deg) and yo depth (m). Every default that means "the paper's"
+#: refers to these (a test scans the package for a second definition).
+PAPER_SPEED_KMH = 0.75
+PAPER_SPEED_MPS = PAPER_SPEED_KMH / 3.6
+PAPER_PITCH_DEG = 26.0
+PAPER_MAX_DEPTH_M = 60.0
+
+#: A goal waypoint (or a segment) farther than this from L is a bogus or far-off goal (seen in
+#: real data: (0, 0)): fetch keeps it out of the ocean subset's box, the UKF gives such a segment
+#: no ellipse. (Replay's ``wpt_out_of_reach`` is another rule: what a dive of ``max_dive_s`` at
+#: the segment's speed cannot reach, :meth:`ReplayParams.reach_m`.)
 MAX_WAYPOINT_RANGE_M = 50_000.0
 
 
@@ -64,9 +74,9 @@ class UkfNoise:
 class ReplayParams:
     """Flight model and aiming options of the replay (issue: replay)."""
 
-    speed_mps: float = 0.75 / 3.6  # the paper's 0.75 km/h
-    pitch_deg: float = 26.0
-    default_max_depth_m: float = 60.0
+    speed_mps: float = PAPER_SPEED_MPS
+    pitch_deg: float = PAPER_PITCH_DEG
+    default_max_depth_m: float = PAPER_MAX_DEPTH_M
     #: use the segment's measured max depth when the data has one
     use_measured_depth: bool = True
     #: use the segment's measured pitch / speed when the data has them
@@ -106,6 +116,11 @@ class ReplayParams:
             if getattr(self, name) not in get_args(allowed):
                 raise ConfigError(f"replay.{name} must be one of {', '.join(map(repr, get_args(allowed)))}, "
                                   f"got {getattr(self, name)!r}")
+
+    def reach_m(self, speed_mps):
+        """The farthest a waypoint may lie from L (m) for a dive of at most ``max_dive_s`` at
+        ``speed_mps`` (m/s, scalar or array): beyond it the waypoint is out of reach."""
+        return self.max_dive_s * speed_mps
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)

@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import argparse
+from typing import get_args
 
 from pipeline.cli import add_missions, deployment_dir, missions_of
 from pipeline.config import ReplayParams
+from pipeline.types import OnboardForm
 
 
 def register(sub) -> None:
@@ -23,7 +25,7 @@ def register(sub) -> None:
     p.add_argument("--pitch-deg", type=float, default=d.pitch_deg, help="dive/climb pitch (deg; old spelling --pitch)")
     p.add_argument("--max-depth-m", type=float, default=d.default_max_depth_m,
                    help="yo depth where the segment has none (m; old spelling --max-depth)")
-    p.add_argument("--form", choices=("firmware", "exact"), default=d.onboard_form, help="on-board aiming form")
+    p.add_argument("--form", choices=get_args(OnboardForm), default=d.onboard_form, help="on-board aiming form")
     p.add_argument("--correction", choices=("auto", "on", "off"), default="auto",
                    help="on-board current correction (auto: u_use_current_correction of the mission files)")
     p.add_argument("--whole-yos", action="store_true", help="end segments on whole yos")

@@ -8,7 +8,7 @@ import json
 from dataclasses import replace
 
 from pipeline.cli import float_list
-from pipeline.config import UkfNoise
+from pipeline.config import PAPER_MAX_DEPTH_M, PAPER_PITCH_DEG, PAPER_SPEED_KMH, PAPER_SPEED_MPS, UkfNoise
 from pipeline.errors import ConfigError
 
 HELP = "3-sigma dead-reckoning ellipses of a sawtooth segment (paper Figs. 2-3), or fit the UKF noise"
@@ -27,10 +27,12 @@ the paper's ten semi-axes) for the given geometry and prints the fit."""
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("ukf", help=HELP, description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--distance-m", type=float, default=2000.0, help="along-track distance to fly (m; default 2000)")
-    p.add_argument("--max-depth-m", type=float, default=60.0, help="yo depth (m; default 60)")
-    p.add_argument("--pitch-deg", type=float, default=26.0, help="dive and climb pitch (deg; default 26)")
-    p.add_argument("--speed-mps", type=float, default=0.75 / 3.6,
-                   help="horizontal through-water speed (m/s; default 0.2083 = 0.75 km/h)")
+    p.add_argument("--max-depth-m", type=float, default=PAPER_MAX_DEPTH_M,
+                   help=f"yo depth (m; default {PAPER_MAX_DEPTH_M:g})")
+    p.add_argument("--pitch-deg", type=float, default=PAPER_PITCH_DEG,
+                   help=f"dive and climb pitch (deg; default {PAPER_PITCH_DEG:g})")
+    p.add_argument("--speed-mps", type=float, default=PAPER_SPEED_MPS,
+                   help=f"horizontal through-water speed (m/s; default {PAPER_SPEED_MPS:.4f} = {PAPER_SPEED_KMH:g} km/h)")
     p.add_argument("--no-pressure", dest="pressure", action="store_false", help="attitude sensor only (paper Fig. 2)")
     p.add_argument("--report-at", type=float_list, metavar="D1,D2,...", help="distances (m) of the ellipses")
     p.add_argument("--q-v", type=float_list, metavar="QX,QY,QZ",

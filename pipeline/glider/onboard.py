@@ -7,6 +7,8 @@ All vectors live in the azimuthal-equidistant frame of L (:func:`pipeline.geo.en
 
 from __future__ import annotations
 
+from typing import get_args
+
 import numpy as np
 
 from pipeline import geo
@@ -46,8 +48,8 @@ def aim_glider(start_lat_deg, start_lon_deg, wpt_lat_deg, wpt_lon_deg, water_vx_
     (lat_deg, lon_deg) : tuple of numpy.ndarray
         A_glider.
     """
-    if form not in ("firmware", "exact"):
-        raise ReplayError(f"aim_glider(): form must be 'firmware' or 'exact', got {form!r}")
+    if form not in get_args(OnboardForm):
+        raise ReplayError(f"aim_glider(): form must be one of {get_args(OnboardForm)}, got {form!r}")
     lat0, lon0, wlat, wlon, vx, vy, u = _floats(start_lat_deg, start_lon_deg, wpt_lat_deg, wpt_lon_deg,
                                                water_vx_mps, water_vy_mps, speed_mps)
     corr = np.broadcast_to(np.asarray(correction, dtype=bool), lat0.shape)

@@ -139,7 +139,7 @@ def _aimable(seg: pd.DataFrame, speed_mps: np.ndarray, params: ReplayParams) -> 
     t0 = seg["start_time_utc"].to_numpy("datetime64[ns]")
     have_l = np.isfinite(seg["start_lat_deg"].to_numpy(float)) & np.isfinite(seg["start_lon_deg"].to_numpy(float))
     have_w = np.isfinite(seg["wpt_lat_deg"].to_numpy(float)) & np.isfinite(seg["wpt_lon_deg"].to_numpy(float))
-    reach = np.abs(seg["range_wpt_m"].to_numpy(float)) <= params.max_dive_s * speed_mps
+    reach = np.abs(seg["range_wpt_m"].to_numpy(float)) <= params.reach_m(speed_mps)
     return have_l & ~np.isnat(t0), have_w, reach
 
 

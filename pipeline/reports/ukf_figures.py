@@ -12,7 +12,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.patches import Ellipse as EllipsePatch  # noqa: E402
 
-from pipeline.config import UkfNoise  # noqa: E402
+from pipeline.config import PAPER_MAX_DEPTH_M, PAPER_PITCH_DEG, PAPER_SPEED_KMH, UkfNoise  # noqa: E402
 from pipeline.reports.png import content_key, save_png, up_to_date  # noqa: E402
 
 #: (file stem, pressure, report distances (m), title) of each figure
@@ -65,8 +65,8 @@ def ukf_figures(out_dir: Path, noise: UkfNoise = UkfNoise()) -> list[Path]:
         ``ukf_fig2_attitude_only.png``, ``ukf_fig3_attitude_pressure.png``.
     """
     out_dir = Path(out_dir)
-    subtitle = ("synthetic nominal 2 km straight segment (not a place: no coastline), 60 m yos at 26 deg, 0.75 km/h; "
-                "dead-reckoning UKF (docs/ukf.md)")
+    subtitle = (f"synthetic nominal 2 km straight segment (not a place: no coastline), {PAPER_MAX_DEPTH_M:g} m yos at "
+                f"{PAPER_PITCH_DEG:g} deg, {PAPER_SPEED_KMH:g} km/h; dead-reckoning UKF (docs/ukf.md)")
     paths = []
     for stem, pressure, distances, title in FIGURES:
         path = out_dir / f"{stem}.png"

@@ -22,6 +22,7 @@ over surfacings, never over time samples):
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import get_args
 
 import numpy as np
 import pandas as pd
@@ -35,7 +36,7 @@ from pipeline.glider.onboard import aim_glider
 from pipeline.glider.solver import solve_aim
 from pipeline.sim.noise import WAYPOINT_DECIMALS, dr_error_enu_m, dr_error_sigma_m, gps_fix, quantize_deg
 from pipeline.sim.scenario import GliderSettings, MissionSpec, Scenario
-from pipeline.types import AimMethod
+from pipeline.types import AimMethod, OnboardForm
 
 
 @dataclass(frozen=True)
@@ -167,7 +168,7 @@ def fly_missions(runs: list[Run], truth: OceanReader, model: OceanReader, seed: 
         w = np.stack([wpts[k][wpt_index[k] % len(wpts[k])] for k in act])
         corr = np.array([runs[k].settings.current_correction for k in act])
         ag_lat, ag_lon = np.empty(act.size), np.empty(act.size)
-        for form in ("firmware", "exact"):
+        for form in get_args(OnboardForm):
             sel = np.array([runs[k].settings.onboard_form == form for k in act])
             if sel.any():
                 ag_lat[sel], ag_lon[sel] = aim_glider(l_lat[sel], l_lon[sel], w[sel, 0], w[sel, 1], vx[sel], vy[sel],

@@ -19,6 +19,7 @@ from typing import Any, get_args
 
 import numpy as np
 
+from pipeline.config import PAPER_MAX_DEPTH_M, PAPER_PITCH_DEG, PAPER_SPEED_MPS
 from pipeline.errors import ConfigError
 from pipeline.types import AimMethod, ModelErrorKind, OnboardForm, SimFlightModel
 
@@ -31,9 +32,9 @@ _NAME = re.compile(r"^[a-z][a-z0-9_]*$")
 class GliderSettings:
     """How a virtual glider flies and navigates (``[glider]`` defaults, per-glider overrides)."""
 
-    speed_mps: float = 0.75 / 3.6
-    pitch_deg: float = 26.0
-    max_depth_m: float = 60.0
+    speed_mps: float = PAPER_SPEED_MPS
+    pitch_deg: float = PAPER_PITCH_DEG
+    max_depth_m: float = PAPER_MAX_DEPTH_M
     #: u_use_current_correction of the .mi file
     current_correction: bool = True
     #: "glider": on-board aiming (A = W - v_c T); "ocean": aiming with the ocean model
@@ -97,8 +98,8 @@ class GliderSettings:
             raise ConfigError(f"{where}: aim must be one of {get_args(AimMethod)}, got {self.aim!r}")
         if self.flight_model == "kinematic" and self.aim not in ("glider", "ocean"):
             raise ConfigError(f"{where}: aim {self.aim!r} needs flight_model = 'slocum'")
-        if self.onboard_form not in ("firmware", "exact"):
-            raise ConfigError(f"{where}: onboard_form must be 'firmware' or 'exact', got {self.onboard_form!r}")
+        if self.onboard_form not in get_args(OnboardForm):
+            raise ConfigError(f"{where}: onboard_form must be one of {get_args(OnboardForm)}, got {self.onboard_form!r}")
 
 
 @dataclass(frozen=True)

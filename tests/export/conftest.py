@@ -10,7 +10,7 @@ from rerun.chunk import RrdReader
 
 from pipeline.export import export
 from pipeline.export.frames import load_mission, mission_geometry
-from pipeline.export.sample import write_synthetic
+from pipeline.testing.export_sample import write_synthetic
 
 N_SEGMENTS = 10
 

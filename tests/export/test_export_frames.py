@@ -10,7 +10,7 @@ from pipeline.errors import ReplayError
 from pipeline.export.frames import (
     ARROW_SCALE_S, ARROW_STRIDE, covariance_enu, ellipse_polygon, load_mission, mission_geometry, provenance,
 )
-from pipeline.export.sample import write_synthetic
+from pipeline.testing.export_sample import write_synthetic
 from pipeline.io import read_table, write_json, write_table
 from pipeline.schema import REPLAY, TRACKS
 

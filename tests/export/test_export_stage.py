@@ -14,7 +14,7 @@ from pipeline.errors import PipelineError, ReplayError
 from pipeline.export import export, replay_files, verify
 from pipeline.export import mcap_writer, rerun_writer
 from pipeline.export.layout import layout_json
-from pipeline.export.sample import write_synthetic
+from pipeline.testing.export_sample import write_synthetic
 from pipeline.export.view import find_recording
 from pipeline.io import read_table, write_table
 from pipeline.schema import REPLAY, TRACKS

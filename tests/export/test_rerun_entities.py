@@ -7,7 +7,7 @@ import numpy as np
 from rerun.chunk import RrdReader
 
 from pipeline.export import export, verify
-from pipeline.export.sample import write_synthetic
+from pipeline.testing.export_sample import write_synthetic
 
 MAX_ENTITIES = 40
 

@@ -47,7 +47,7 @@ def _map_texts(rows, tracks):
 def test_every_map_draws_a_coastline_or_says_why_not(tmp_path):
     import numpy as np
 
-    from pipeline.export.sample import write_synthetic
+    from pipeline.testing.export_sample import write_synthetic
     from pipeline.io import read_table
 
     dep = tmp_path / "demo"

@@ -11,7 +11,8 @@ from scipy.spatial.transform import Rotation
 
 from pipeline.config import UkfNoise
 from pipeline.glider.flight import sawtooth_depth_m
-from pipeline.replay.ukf import fast, model, reference
+from pipeline.replay.ukf import fast, model
+from pipeline.testing import ukf_reference as reference
 
 
 def _normalised_diff(a: np.ndarray, b: np.ndarray) -> float:

@@ -14,24 +14,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pipeline.config import UkfNoise
+from pipeline.config import MAX_WAYPOINT_RANGE_M, PAPER_MAX_DEPTH_M, PAPER_PITCH_DEG, PAPER_SPEED_MPS, UkfNoise
 from pipeline.errors import ConfigError
 from pipeline.log import get_logger
 from pipeline.replay.ukf import fast, model
 
 log = get_logger(__name__)
 
-#: default horizontal speed (m/s): the paper's 0.75 km/h
-PAPER_SPEED_MPS = 0.75 / 3.6
 #: segments are grouped by pitch and speed after rounding to these resolutions; within a group
 #: the filter runs at the depth nodes DEPTH_NODE_RATIO**k (m) bracketing the segments' depths
 #: (see segment_ellipses)
 PITCH_RESOLUTION_DEG = 0.01
 SPEED_RESOLUTION_MPS = 1e-4
 DEPTH_NODE_RATIO = 1.1
-#: segments longer than this (m; ~67 h at 0.75 km/h, far beyond any glider segment) get a NaN
-#: ellipse with a warning instead of hours of filtering (e.g. a waypoint thousands of km away)
-MAX_SEGMENT_M = 50_000.0
 #: the depth nodes' covariance series (32 bytes per 0.2 s step) are kept across calls, the
 #: replay calling segment_ellipses once per mission on nodes the missions share; the least
 #: recently used are dropped beyond this size
@@ -69,7 +64,7 @@ def _summaries(cov: np.ndarray) -> dict[str, np.ndarray]:
             "area_m2": np.pi * major * minor, "vertical_m": model.N_SIGMA * np.sqrt(np.maximum(cov[:, 2, 2], 0.0))}
 
 
-def dead_reckoning_ellipses(distances_m, *, max_depth_m: float = 60.0, pitch_deg: float = 26.0,
+def dead_reckoning_ellipses(distances_m, *, max_depth_m: float = PAPER_MAX_DEPTH_M, pitch_deg: float = PAPER_PITCH_DEG,
                             speed_mps: float = PAPER_SPEED_MPS, noise: UkfNoise = UkfNoise(),
                             pressure: bool = True) -> list[Ellipse]:
     """3-sigma dead-reckoning ellipses of a straight sawtooth segment at along-track distances.
@@ -196,7 +191,7 @@ def segment_ellipses(lengths_m, max_depths_m, *, pitch_deg, speed_mps, noise: Uk
     ----------
     lengths_m : array_like, shape (n,)
         Horizontal through-water distance of each segment (m), >= 0; NaN, or more than
-        ``MAX_SEGMENT_M``, gives NaN outputs.
+        ``MAX_WAYPOINT_RANGE_M``, gives NaN outputs.
     max_depths_m : array_like, shape (n,) or scalar
         Yo depth of each segment (m), > 0; NaN gives NaN outputs.
     pitch_deg, speed_mps : array_like, shape (n,) or scalar
@@ -226,15 +221,15 @@ def segment_ellipses(lengths_m, max_depths_m, *, pitch_deg, speed_mps, noise: Uk
         raise ConfigError(f"ukf: segment lengths must be >= 0 m, got {length[ok][length[ok] < 0][:3].tolist()}")
     if not ok.all():
         log.info("ukf: %d of %d segment(s) lack a length or depth; their ellipse is NaN", (~ok).sum(), ok.size)
-    too_long = ok & (length > MAX_SEGMENT_M)
+    too_long = ok & (length > MAX_WAYPOINT_RANGE_M)
     if too_long.any():
         log.warning("ukf: %d segment(s) longer than %.0f km (up to %.0f km) get a NaN ellipse", too_long.sum(),
-                    MAX_SEGMENT_M / 1e3, length[too_long].max() / 1e3)
+                    MAX_WAYPOINT_RANGE_M / 1e3, length[too_long].max() / 1e3)
         ok &= ~too_long
     if not ok.any():
         return out
     model.check_geometry(depth[ok], pitch[ok], speed[ok], where="ukf segment_ellipses")
-    su = model.setup(noise, max_depth_m=60.0, pitch_deg=26.0, speed_mps=PAPER_SPEED_MPS, pressure=pressure)
+    su = model.setup(noise, max_depth_m=PAPER_MAX_DEPTH_M, pitch_deg=PAPER_PITCH_DEG, speed_mps=PAPER_SPEED_MPS, pressure=pressure)
     idx = np.flatnonzero(ok)
     steps = _steps(length[idx], speed[idx], su.dt_s)  # flight time from the segment's own speed
     flight = np.stack([np.round(pitch[idx] / PITCH_RESOLUTION_DEG), np.round(speed[idx] / SPEED_RESOLUTION_MPS)], 1)

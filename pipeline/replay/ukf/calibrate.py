@@ -19,7 +19,8 @@ from scipy.optimize import least_squares
 
 from pipeline.config import UkfNoise
 from pipeline.errors import ConfigError
-from pipeline.replay.ukf import PAPER_SPEED_MPS, Ellipse, dead_reckoning_ellipses
+from pipeline.config import PAPER_MAX_DEPTH_M, PAPER_PITCH_DEG, PAPER_SPEED_MPS
+from pipeline.replay.ukf import Ellipse, dead_reckoning_ellipses
 
 
 @dataclass(frozen=True)
@@ -112,7 +113,7 @@ def _model(targets: tuple[Target, ...], noise: UkfNoise, geometry: dict) -> list
     return out  # type: ignore[return-value]
 
 
-def calibrate(targets: tuple[Target, ...] = PAPER_TARGETS, *, max_depth_m: float = 60.0, pitch_deg: float = 26.0,
+def calibrate(targets: tuple[Target, ...] = PAPER_TARGETS, *, max_depth_m: float = PAPER_MAX_DEPTH_M, pitch_deg: float = PAPER_PITCH_DEG,
               speed_mps: float = PAPER_SPEED_MPS, noise: UkfNoise = UkfNoise()) -> Calibration:
     """Fit ``noise.q_v_mps2_per_s`` (body x, y, z) to the targets; the other noise terms are kept.
 

@@ -1,7 +1,7 @@
 """Fast continuous-discrete UKF of :mod:`pipeline.replay.ukf.model`, compiled with numba.
 
 It is the filter of filterpy's ``UnscentedKalmanFilter`` driven as in
-:mod:`pipeline.replay.ukf.reference` (sigma points from the upper Cholesky factor of
+:mod:`pipeline.testing.ukf_reference` (sigma points from the upper Cholesky factor of
 ``(n + lambda) P``, the unscented transform, sigma points redrawn after the prediction,
 ``K = Pxz S^-1``, ``P <- P - K S K^T``), on fixed-size scratch arrays with no allocation per
 step, with shortcuts that are identities in exact arithmetic: the prediction recomputes only

@@ -14,14 +14,15 @@ import numpy as np
 import pandas as pd
 
 from pipeline import geo
+from pipeline.config import PAPER_MAX_DEPTH_M, PAPER_PITCH_DEG, PAPER_SPEED_MPS
 from pipeline.io import write_table
 from pipeline.glider.flight import sawtooth_depth_m
 from pipeline.layout import DeploymentLayout
 from pipeline.schema import REPLAY, SURFACINGS, TRACKS
 
-SPEED_MPS = 0.75 / 3.6
-PITCH_DEG = 26.0
-MAX_DEPTH_M = 60.0
+SPEED_MPS = PAPER_SPEED_MPS
+PITCH_DEG = PAPER_PITCH_DEG
+MAX_DEPTH_M = PAPER_MAX_DEPTH_M
 SURFACE_STAY_S = 600.0
 
 
