@@ -7,7 +7,7 @@ from dataclasses import asdict, dataclass, field
 from typing import Any, get_args
 
 from pipeline.errors import ConfigError
-from pipeline.types import OceanKind, OceanLocation, OnboardForm, OnboardSpeed
+from pipeline.types import OceanLocation, OnboardForm, OnboardSpeed
 
 
 #: The paper's flight (Smith et al., "Aiming ..."): horizontal through-water speed 0.75 km/h
@@ -146,7 +146,9 @@ class OceanSourceSpec:
     name: str
     location: OceanLocation
     path: str = ""
-    kind: OceanKind = "roms"
+    #: the ocean product (a name of pipeline.ocean.product.names(): the built-in OceanKind or a
+    #: registered one; the catalog and the CLI check it)
+    kind: str = "roms"
     template_step_h: float = 1.0
     margin_deg: float = 0.05
     synthetic: dict[str, Any] = field(default_factory=dict)

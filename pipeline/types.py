@@ -20,8 +20,14 @@ SimFlightModel = Literal["slocum", "kinematic"]
 #: current) or ``lagged`` (the model's circulation at a later time: a different field).
 ModelErrorKind = Literal["added", "lagged"]
 
-#: Shapes of ocean-model products a reader understands.
+#: The built-in ocean-model products (shapes a reader understands). More are registered with
+#: :func:`pipeline.ocean.product.register`; a source's ``kind`` is checked against
+#: :func:`pipeline.ocean.product.names`, which starts with these.
 OceanKind = Literal["roms", "depth_level", "cf"]
+
+#: How a gridded ocean product places its currents in depth (pipeline.ocean.vertical):
+#: ROMS s-coordinates, fixed depth levels, or none (one current at every depth).
+VerticalKind = Literal["sigma", "levels", "none"]
 
 #: Where an ocean source's data lives.
 OceanLocation = Literal["file", "glob", "directory", "opendap", "template", "copernicusmarine", "synthetic"]

@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from pipeline.cli import add_missions, deployment_dir, missions_of
+from pipeline.ocean import product
 
 
 def register(sub) -> None:
@@ -19,15 +20,15 @@ def register(sub) -> None:
     p.add_argument("--ocean", required=True, metavar="SOURCE",
                    help="catalog/ocean/*.toml, a NetCDF file, glob, directory, OPeNDAP URL (url#mode=bytes for "
                         "HTTP byte ranges) or a URL/path template with {time:%%Y%%m%%d%%H}")
-    p.add_argument("--kind", choices=("roms", "depth_level", "cf"), help="product shape (default: from SOURCE)")
+    p.add_argument("--kind", choices=product.names(), help="ocean product (the registered ones; default: from SOURCE)")
     p.add_argument("--cache-dir", type=Path, help="where subsets are cached (default: DIR/NAME/../_cache/ocean)")
     add_missions(p, "only these missions")
     p.set_defaults(func=_run)
 
 
 def _run(args: argparse.Namespace) -> int:
-    from pipeline.ocean.fetch import fetch  # deferred: --help and other verbs start fast
-    from pipeline.ocean.source import spec_from_argument
+    from pipeline.ocean import fetch  # deferred: --help and other verbs start fast
+    from pipeline.ocean.spec import spec_from_argument
 
     spec = spec_from_argument(args.ocean, args.kind)
     cache = args.cache_dir or args.deployment_dir.parent / "_cache" / "ocean"

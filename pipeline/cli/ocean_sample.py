@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from pipeline.ocean import product
+
 
 def register(sub) -> None:
     p = sub.add_parser(
@@ -15,7 +17,7 @@ def register(sub) -> None:
     p.add_argument("source", metavar="SOURCE", help="catalog/ocean/*.toml, a NetCDF file, glob, directory or URL")
     p.add_argument("points", type=Path, metavar="POINTS.csv")
     p.add_argument("out", type=Path, metavar="OUT.csv")
-    p.add_argument("--kind", choices=("roms", "depth_level", "cf"), help="product shape (default: detected)")
+    p.add_argument("--kind", choices=product.names(), help="ocean product (the registered ones; default: detected)")
     p.set_defaults(func=_run)
 
 

@@ -1,5 +1,6 @@
 """The one small interface every ocean reader implements (xarray-backend style):
-open (the reader's constructor / :func:`pipeline.ocean.open_reader`), ``coverage()``, ``sample()``.
+open (a product's :meth:`~pipeline.ocean.product.OceanProduct.open`, through
+:func:`pipeline.ocean.open_reader`), ``coverage()``, ``sample()``, ``close()``.
 
 Analytic fields of :mod:`pipeline.ocean.zoo` implement the same interface, so the replay and the
 simulator take any of them.
@@ -68,6 +69,10 @@ class OceanReader(Protocol):
         ``depths``: m, positive down. All broadcast to one shape; vectorised."""
         ...
 
+    def close(self) -> None:
+        """Release the files behind the reader (nothing for analytic fields)."""
+        ...
+
 
 @dataclass
 class AnalyticField:
@@ -94,3 +99,6 @@ class AnalyticField:
         u = np.broadcast_to(np.asarray(u, float), lats.shape).copy()
         v = np.broadcast_to(np.asarray(v, float), lats.shape).copy()
         return Sample(u, v, np.zeros(lats.shape, dtype=np.int8))
+
+    def close(self) -> None:
+        """Nothing to release."""

@@ -1,9 +1,13 @@
 """Cached ocean subsets are verified, not trusted: each is sealed with the SHA-256 of its content
-when it is written (``<file>.sha256`` beside it) and reused only while its content still has it."""
+when it is written (``<file>.sha256`` beside it) and reused only while its content still has it.
+A subset's file is named by its source and the hash of its request (:func:`subset_path`)."""
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
+
+import xarray as xr
 
 from pipeline import io
 from pipeline.log import get_logger
@@ -39,3 +43,28 @@ def verified(path: Path) -> str | None:
     path.unlink(missing_ok=True)
     sidecar(path).unlink(missing_ok=True)
     return None
+
+
+def subset_path(cache_dir: Path, source_name: str, *request) -> Path:
+    """``cache_dir/<source>-<key>.nc``: the file of one subset, ``key`` the first 16 hex digits of
+    the SHA-256 of the ``request`` (source, variables, box, times, depths ...)."""
+    safe = re.sub(r"[^A-Za-z0-9_.-]+", "_", source_name).strip("_.") or "ocean"
+    return Path(cache_dir) / f"{safe}-{io.digest_json(request)[:16]}.nc"
+
+
+#: the encoding a subset keeps of its source: packed products (HYCOM's shorts with scale_factor)
+#: stay packed with the same bits; without scale_factor the dtype would truncate the values
+_KEPT_ENCODING = ("_FillValue", "missing_value", "dtype", "scale_factor", "add_offset")
+
+
+def write_sealed(sub: xr.Dataset, path: Path) -> None:
+    """Write a subset (loaded) atomically as NetCDF-4 (fields compressed, the source's packing
+    kept) and seal it (:func:`seal`)."""
+    for name in sub.variables:
+        enc = sub[name].encoding
+        sub[name].encoding = {k: enc[k] for k in _KEPT_ENCODING if k in enc}
+        if sub[name].ndim > 1:
+            sub[name].encoding.update(zlib=True, complevel=1)
+    with io.atomic_path(path) as tmp:
+        sub.to_netcdf(tmp, engine="netcdf4", format="NETCDF4")
+    seal(path)

@@ -21,37 +21,17 @@ from typing import Any
 
 import numpy as np
 
+import xarray as xr
+
 from pipeline.ocean.base import BELOW_BOTTOM, LAND, OK, OUTSIDE_DEPTH, OUTSIDE_SPACE, OUTSIDE_TIME, Coverage, Sample
+from pipeline.ocean.product import Box, ProductMetadata
 from pipeline.ocean.sampler import CurvilinearGrid, corners_all
-from pipeline.ocean.vertical import z_levels, z_of
+from pipeline.ocean.vertical import VerticalCoordinate
 
 #: memory for cached snapshots (bytes); at least two are always kept
 CACHE_BYTES = 512 * 2**20
 #: points interpolated per vectorised pass (their temporaries take about 0.5 kB a point)
 SAMPLE_CHUNK = 65_536
-
-
-@dataclass
-class Sigma:
-    """ROMS s-coordinates: ``s``/``cs`` (N,), bottom first; ``h_m`` (ny, nx); ``hc_m``; Vtransform;
-    ``cut_bottom``: the source's deepest levels were left out (a subset), so there are no
-    currents below the first level."""
-
-    s: np.ndarray
-    cs: np.ndarray
-    h_m: np.ndarray
-    hc_m: float
-    vtransform: int
-    cut_bottom: bool = False
-
-
-@dataclass
-class Levels:
-    """Fixed depth levels (m, positive down, increasing); ``cut_bottom``: the source's deeper
-    levels were left out (a subset)."""
-
-    depths_m: np.ndarray
-    cut_bottom: bool = False
 
 
 @dataclass
@@ -66,11 +46,15 @@ class Snapshot:
 
 @dataclass
 class GriddedReader:
-    """An :class:`pipeline.ocean.base.OceanReader` over gridded snapshots.
+    """An :class:`pipeline.ocean.base.OceanReader` over gridded snapshots, the reader of every
+    product (:class:`pipeline.ocean.product.SubsettableReader`).
 
     ``load(k0, k1)`` returns the :class:`Snapshot` s at ``times[k0:k1]`` (one read); ``water`` marks sea points,
     ``interior`` the points where currents exist (ROMS: all but the outer ring after
-    destaggering); ``vertical`` is :class:`Sigma`, :class:`Levels` or None (depth-independent).
+    destaggering); ``vertical`` is a :class:`pipeline.ocean.vertical.VerticalCoordinate`;
+    ``meta`` says what the product is (its ``kind`` and ``variables`` are in ``attrs`` too, the
+    provenance written into outputs); ``cut(box, times, max_depth_m)`` is the product's
+    :meth:`subset`; ``close`` releases the files.
     """
 
     name: str
@@ -79,7 +63,9 @@ class GriddedReader:
     load: Callable[[int, int], list[Snapshot]]
     water: np.ndarray
     interior: np.ndarray
-    vertical: Sigma | Levels | None
+    vertical: VerticalCoordinate
+    meta: ProductMetadata
+    cut: Callable[[Box, slice, float], xr.Dataset]
     synthetic: bool = False
     attrs: dict[str, Any] = field(default_factory=dict)
     close: Callable[[], None] = lambda: None
@@ -87,6 +73,14 @@ class GriddedReader:
     def __post_init__(self) -> None:
         self.times = np.asarray(self.times, "datetime64[ns]")
         self._cache: OrderedDict[int, Snapshot] = OrderedDict()
+        self.attrs = {"source": self.name, "kind": self.meta.kind, "variables": list(self.meta.variables),
+                      "levels_cut": self.meta.levels_cut, **self.attrs}
+
+    def subset(self, box: Box, times: slice, max_depth_m: float) -> xr.Dataset:
+        """The source over the index ``box`` (j0, j1, i0, i1, inclusive), the snapshots ``times``
+        and the levels down to below ``max_depth_m`` (m; inf: all), lazily (see
+        :class:`pipeline.ocean.product.SubsettableReader`)."""
+        return self.cut(box, times, max_depth_m)
 
     def snapshot(self, k: int) -> Snapshot:
         """The snapshot at ``times[k]`` (cached, least recently used dropped)."""
@@ -122,20 +116,13 @@ class GriddedReader:
     def column_z_m(self, k: int, j: int, i: int) -> np.ndarray:
         """Heights z (m, positive up, bottom first) of the levels of rho column (j, i) at
         ``times[k]`` (s-coordinates with that snapshot's zeta; fixed levels: minus their depths)."""
-        if isinstance(self.vertical, Sigma):
-            v = self.vertical
-            return z_levels(v.s, v.cs, v.h_m[j, i], self.snapshot(k).zeta[j, i], v.hc_m, v.vtransform)
-        if isinstance(self.vertical, Levels):
-            return -self.vertical.depths_m[::-1]
-        raise ValueError(f"{self.name}: depth-independent currents have no levels")
+        try:
+            return self.vertical.column_z_m(j, i, lambda: self.snapshot(k).zeta[j, i])
+        except ValueError as exc:
+            raise ValueError(f"{self.name}: {exc}") from None
 
     def coverage(self) -> Coverage:
-        if isinstance(self.vertical, Sigma):
-            max_depth = float(np.max(self.vertical.h_m[self.water])) if self.water.any() else 0.0
-        elif isinstance(self.vertical, Levels):
-            max_depth = float(self.vertical.depths_m[-1])
-        else:
-            max_depth = float("inf")
+        max_depth = self.vertical.max_depth_m(self.water)
         lon = self.grid.lon
         return Coverage(self.times[0], self.times[-1], float(self.grid.lat.min()), float(self.grid.lat.max()),
                         float(lon.min()), float(lon.max()), max_depth)
@@ -193,7 +180,7 @@ class GriddedReader:
                     u[part], v[part] = u0, v0
                     reason[part] = why0
         bad = ~(np.isfinite(u) & np.isfinite(v))
-        reason[(reason == OK) & bad] = BELOW_BOTTOM if isinstance(self.vertical, Levels) else LAND
+        reason[(reason == OK) & bad] = self.vertical.nan_reason
         u[reason != OK] = np.nan
         v[reason != OK] = np.nan
         return Sample(u.reshape(shape), v.reshape(shape), reason.reshape(shape))
@@ -222,41 +209,10 @@ class GriddedReader:
             off = in_snap * a4.shape[1] + lev * (ny * nx)
             return sum(flat.take(off + c) * wc for c, wc in zip(corners, wts))
 
-        vert = self.vertical
-        if vert is None:
+        found = self.vertical.bracket(depth, horiz, lambda: horiz_q(zeta_all))
+        if found is None:
             return horiz_q(east), horiz_q(north), np.full(j.size, OK, np.int8)
-        if isinstance(vert, Sigma):
-            h = horiz(vert.h_m)
-            zeta = horiz_q(zeta_all)
-            target = zeta - depth
-            below = target < -h - 1e-9
-            # count the levels below the target without forming every z: z is increasing in
-            # the stretched height sh = hc s + (h - hc) C (Vtransform 1) or hc s + h C (2)
-            if vert.vtransform == 1:
-                st = (target - zeta) / (1.0 + zeta / h)
-                sh = vert.hc_m * vert.s + (h[:, None] - vert.hc_m) * vert.cs
-            else:
-                st = (target - zeta) / (zeta + h) * (vert.hc_m + h)
-                sh = vert.hc_m * vert.s + h[:, None] * vert.cs
-            above = (sh < st[:, None]).sum(axis=1)
-            cut = (above == 0) & vert.cut_bottom  # below the subset's deepest rho level
-            n_lev = vert.s.size
-            lo, hi = np.clip(above - 1, 0, n_lev - 1), np.clip(above, 0, n_lev - 1)
-            pair = np.stack([lo, hi], axis=1)
-            zz = z_of(vert.s[pair], vert.cs[pair], h[:, None], zeta[:, None], vert.hc_m, vert.vtransform)
-            z_lo, z_hi = zz[:, 0], zz[:, 1]
-        else:
-            zc = -vert.depths_m[::-1]  # ascending z (deepest first), like ROMS
-            target = -depth
-            below = depth > vert.depths_m[-1] + 1e-9
-            below, cut = below & ~vert.cut_bottom, below & vert.cut_bottom
-            n_lev = zc.size
-            above = np.searchsorted(zc, target, side="left")  # levels strictly below the target
-            lo, hi = np.clip(above - 1, 0, n_lev - 1), np.clip(above, 0, n_lev - 1)
-            z_lo, z_hi = zc[lo], zc[hi]
-        wz = np.where(hi > lo, (target - z_lo) / np.where(hi > lo, z_hi - z_lo, 1.0), 0.0)
-        if isinstance(vert, Levels):  # back to the file's level order (shallowest first)
-            lo, hi = n_lev - 1 - lo, n_lev - 1 - hi
+        lo, hi, wz, below, cut = found
         out = []
         for a4 in (east, north):
             a_lo, a_hi = at_level(a4, lo), at_level(a4, hi)

@@ -9,7 +9,8 @@ import pandas as pd
 from pipeline.errors import ConfigError
 from pipeline.io import atomic_path
 from pipeline.ocean.base import Sample
-from pipeline.ocean.source import open_reader, spec_from_argument
+from pipeline.ocean.open import open_reader
+from pipeline.ocean.spec import spec_from_argument
 from pipeline.schema import utc_ns
 from pipeline.types import OceanKind
 

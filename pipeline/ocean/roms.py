@@ -9,6 +9,9 @@
 * times from the ``ocean_time`` units and calendar.
 
 Anything that had to be assumed is logged and recorded in ``reader.attrs["assumed"]``.
+The product ``roms`` (:class:`RomsProduct`, registered here) opens such files and cuts their
+subsets on the C-grid (staggered dimensions cut together, the deepest s-levels left out where
+no dive reaches them).
 """
 
 from __future__ import annotations
@@ -23,14 +26,19 @@ from pipeline import geo
 from pipeline.errors import ConfigError
 from pipeline.log import get_logger
 from pipeline.ocean.base import LEVELS_CUT_ATTR
-from pipeline.ocean.gridded import GriddedReader, Sigma, Snapshot
+from pipeline.ocean.gridded import GriddedReader, Snapshot
+from pipeline.ocean.product import Box, OceanProduct, ProductMetadata
 from pipeline.ocean.sampler import CurvilinearGrid
-from pipeline.ocean.vertical import s_levels, stretching
+from pipeline.ocean.vertical import Depthless, Sigma, s_levels, stretching
 
 log = get_logger(__name__)
 
 #: (u, v) variable pairs tried in order: 3-D currents, surface currents, depth-averaged currents
 _UV_NAMES = (("u", "v"), ("u_sur", "v_sur"), ("u_surface", "v_surface"), ("ubar", "vbar"))
+#: variables kept in ROMS subsets (those present)
+_SUBSET_VARS = ("u", "v", "u_sur", "v_sur", "ubar", "vbar", "zeta", "h", "angle", "mask_rho", "mask_u", "mask_v",
+                "lat_rho", "lon_rho", "lat_u", "lon_u", "lat_v", "lon_v", "s_rho", "s_w", "Cs_r", "Cs_w", "hc",
+                "Vtransform", "Vstretching", "theta_s", "theta_b", "ocean_time")
 
 
 #: the time units a CF time variable may count in
@@ -195,7 +203,7 @@ def open_roms(ds: xr.Dataset, name: str, options: dict | None = None) -> Gridded
         assumed["angle"] = "computed from the grid geometry (no angle in the file)"
     cos_a, sin_a = np.cos(angle).astype(np.float32), np.sin(angle).astype(np.float32)
     three_d = "s_rho" in u_var.dims
-    vertical = None
+    vertical: Sigma | Depthless = Depthless()
     if three_d:
         h = np.asarray(ds["h"].values, float) if "h" in ds.variables else None
         if h is None:
@@ -230,11 +238,55 @@ def open_roms(ds: xr.Dataset, name: str, options: dict | None = None) -> Gridded
     if np.any(order != np.arange(times.size)) or np.any(np.diff(times[order]) == np.timedelta64(0)):
         raise ConfigError(f"{where}: ocean_time must be strictly increasing")
     synthetic_attr = str(ds.attrs.get("synthetic", ""))
-    attrs = {"source": name, "kind": "roms", "variables": [uname, vname], "assumed": assumed,
-             "vtransform": vertical.vtransform if vertical else None, "synthetic": synthetic_attr,
-             "levels_cut": int(ds.attrs.get(LEVELS_CUT_ATTR, 0))}
+    attrs = {"assumed": assumed, "vtransform": getattr(vertical, "vtransform", None), "synthetic": synthetic_attr}
     if assumed:
         log.info("%s: assumed %s", where, assumed)
+    meta = ProductMetadata(kind="roms", variables=(uname, vname), time_dim=time_dim, y_dim="eta_rho", x_dim="xi_rho",
+                           depth_dim="s_rho" if three_d else None, coords=("ocean_time", "lat_rho", "lon_rho"),
+                           vertical=vertical.kind, levels_cut=int(ds.attrs.get(LEVELS_CUT_ATTR, 0)))
+
+    def cut(box: Box, times: slice, max_depth_m: float) -> xr.Dataset:
+        return _subset(ds, vertical, water, uname, box, times, max_depth_m)
+
     return GriddedReader(name=name, grid=CurvilinearGrid(lat, lon), times=times, load=load, water=water,
-                         interior=interior, vertical=vertical, synthetic=bool(synthetic_attr), attrs=attrs,
-                         close=ds.close)
+                         interior=interior, vertical=vertical, meta=meta, cut=cut, synthetic=bool(synthetic_attr),
+                         attrs=attrs, close=ds.close)
+
+
+def _subset(ds: xr.Dataset, vertical: Sigma | Depthless, water: np.ndarray, uname: str, box: Box, times: slice,
+            max_depth_m: float) -> xr.Dataset:
+    """The ROMS variables of ``_SUBSET_VARS`` over ``box`` of the rho grid (the u and v faces
+    inside it), the snapshots ``times`` and the s-levels the dives to ``max_depth_m`` need
+    (:meth:`Sigma.levels_cut`; all where the file lacks ``s_rho``/``Cs_r``: the subset must carry
+    its levels)."""
+    j0, j1, i0, i1 = box
+    sl = {"ocean_time": times, "eta_rho": slice(j0, j1 + 1), "xi_rho": slice(i0, i1 + 1),
+          "eta_u": slice(j0, j1 + 1), "xi_u": slice(i0, i1), "eta_v": slice(j0, j1), "xi_v": slice(i0, i1 + 1)}
+    keep = [v for v in _SUBSET_VARS if v in ds.variables]
+    sub = ds[keep].isel({d: s for d, s in sl.items() if d in ds.dims})
+    if "s_rho" not in sub.variables or "Cs_r" not in sub.variables or "s_rho" not in sub[uname].dims:
+        return sub
+    # loaded in place: the subset's own read then reuses it (one remote read of zeta, not two)
+    cut = vertical.levels_cut(max_depth_m, box, water, lambda: (
+        np.nan_to_num(sub["zeta"].load().min("ocean_time").values) if "zeta" in sub.variables else 0.0))
+    if cut:
+        sub = sub.isel({d: slice(cut, None) for d in ("s_rho", "s_w") if d in sub.dims})
+        sub.attrs[LEVELS_CUT_ATTR] = cut
+    return sub
+
+
+class RomsProduct(OceanProduct):
+    """Native ROMS output: ``lat_rho`` / ``xi_rho`` in the file."""
+
+    name = "roms"
+    description = "native ROMS output (C-grid, s-coordinates)"
+
+    def guess_can_open(self, ds: xr.Dataset) -> bool:
+        return "lat_rho" in ds.variables or "xi_rho" in ds.dims
+
+    def open(self, ds: xr.Dataset, name: str, options: dict | None = None) -> GriddedReader:
+        return open_roms(ds, name, options)
+
+
+#: the products of this module (registered by pipeline.ocean.product on first use)
+PRODUCTS = (RomsProduct(),)

@@ -4,13 +4,21 @@ Formulas from the ROMS documentation (wikiroms "Vertical S-coordinate"): ``s`` i
 (bottom to surface), stretching ``C(s)`` by ``Vstretching`` 1-4, and the transform to ``z``
 (m, positive up, relative to mean sea level) by ``Vtransform`` 1 or 2 with the free surface
 ``zeta`` (m) and the bathymetry ``h`` (m, positive down).
+
+The vertical coordinates of the gridded readers (:class:`Sigma`, :class:`Levels`,
+:class:`Depthless`) carry what the sampler, the coverage and fetch's level cut need of them.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import dataclass
+
 import numpy as np
 
 from pipeline.errors import ConfigError
+from pipeline.ocean.base import BELOW_BOTTOM, LAND
+from pipeline.types import VerticalKind
 
 
 def s_levels(n_levels: int, *, w: bool = False) -> np.ndarray:
@@ -68,3 +76,154 @@ def z_levels(s: np.ndarray, cs: np.ndarray, h_m, zeta_m, hc_m: float, vtransform
     ``h_m`` with free surface ``zeta_m`` (broadcast together, shape S). Returns shape S + (N,)."""
     return z_of(np.asarray(s, float), np.asarray(cs, float), np.asarray(h_m, float)[..., None],
                 np.asarray(zeta_m, float)[..., None], hc_m, vtransform)
+
+
+Bracket = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+
+
+class VerticalCoordinate:
+    """How a gridded product places its currents in depth. One class per kind of coordinate
+    (:class:`Sigma`, :class:`Levels`, :class:`Depthless`): the sampler, the coverage and fetch's
+    level cut ask it, so a new vertical coordinate is one new class here."""
+
+    #: the name recorded in a product's metadata
+    kind: VerticalKind
+    #: the reason of a point whose interpolated current is NaN (a level on land or below the bottom)
+    nan_reason: int = LAND
+
+    def max_depth_m(self, water: np.ndarray) -> float:
+        """The deepest depth (m, positive down) with currents, over the sea points ``water``."""
+        raise NotImplementedError
+
+    def column_z_m(self, j: int, i: int, zeta_m: Callable[[], float]) -> np.ndarray:
+        """Heights z (m, positive up, bottom first) of the levels of rho column (j, i) under the
+        free surface ``zeta_m()`` (m)."""
+        raise NotImplementedError
+
+    def bracket(self, depth_m: np.ndarray, horiz: Callable[[np.ndarray], np.ndarray],
+                zeta_m: Callable[[], np.ndarray]) -> Bracket | None:
+        """For points at ``depth_m`` (m, positive down): the indices of the level pair around each
+        (``lo``, ``hi``, in the file's level order), the weight of ``hi`` (``wz``), and whether the
+        point lies below the bottom / below a cut subset's deepest level (``below``, ``cut``).
+        ``horiz`` interpolates a (ny, nx) field to the points, ``zeta_m()`` is their free surface
+        (m). None: the currents do not depend on depth."""
+        raise NotImplementedError
+
+    def levels_cut(self, max_depth_m: float, box: tuple[int, int, int, int], water: np.ndarray,
+                   zeta_min_m: Callable[[], np.ndarray]) -> int:
+        """How many of the deepest levels a subset over the index ``box`` (j0, j1, i0, i1,
+        inclusive) can leave out for dives to ``max_depth_m`` (m; inf: keep all); ``water`` marks
+        the sea points, ``zeta_min_m()`` the lowest free surface (m) of the box's columns."""
+        raise NotImplementedError
+
+
+@dataclass
+class Sigma(VerticalCoordinate):
+    """ROMS s-coordinates: ``s``/``cs`` (N,), bottom first; ``h_m`` (ny, nx); ``hc_m``; Vtransform;
+    ``cut_bottom``: the source's deepest levels were left out (a subset), so there are no
+    currents below the first level."""
+
+    s: np.ndarray
+    cs: np.ndarray
+    h_m: np.ndarray
+    hc_m: float
+    vtransform: int
+    cut_bottom: bool = False
+    kind: VerticalKind = "sigma"
+
+    def max_depth_m(self, water: np.ndarray) -> float:
+        return float(np.max(self.h_m[water])) if water.any() else 0.0
+
+    def column_z_m(self, j: int, i: int, zeta_m: Callable[[], float]) -> np.ndarray:
+        return z_levels(self.s, self.cs, self.h_m[j, i], zeta_m(), self.hc_m, self.vtransform)
+
+    def bracket(self, depth_m, horiz, zeta_m) -> Bracket:
+        h = horiz(self.h_m)
+        zeta = zeta_m()
+        target = zeta - depth_m
+        below = target < -h - 1e-9
+        # count the levels below the target without forming every z: z is increasing in
+        # the stretched height sh = hc s + (h - hc) C (Vtransform 1) or hc s + h C (2)
+        if self.vtransform == 1:
+            st = (target - zeta) / (1.0 + zeta / h)
+            sh = self.hc_m * self.s + (h[:, None] - self.hc_m) * self.cs
+        else:
+            st = (target - zeta) / (zeta + h) * (self.hc_m + h)
+            sh = self.hc_m * self.s + h[:, None] * self.cs
+        above = (sh < st[:, None]).sum(axis=1)
+        cut = (above == 0) & self.cut_bottom  # below the subset's deepest rho level
+        n_lev = self.s.size
+        lo, hi = np.clip(above - 1, 0, n_lev - 1), np.clip(above, 0, n_lev - 1)
+        pair = np.stack([lo, hi], axis=1)
+        zz = z_of(self.s[pair], self.cs[pair], h[:, None], zeta[:, None], self.hc_m, self.vtransform)
+        z_lo, z_hi = zz[:, 0], zz[:, 1]
+        wz = np.where(hi > lo, (target - z_lo) / np.where(hi > lo, z_hi - z_lo, 1.0), 0.0)
+        return lo, hi, wz, below, cut
+
+    def levels_cut(self, max_depth_m, box, water, zeta_min_m) -> int:
+        """Kept: in every water column of the box, the levels down to the first one at or below
+        ``max_depth_m`` under the lowest free surface, and one more (the sampler interpolates
+        between columns); 0 where a column is shallower or the depth is unknown (inf)."""
+        j0, j1, i0, i1 = box
+        h, wet = self.h_m[j0:j1 + 1, i0:i1 + 1], water[j0:j1 + 1, i0:i1 + 1]
+        if not np.isfinite(max_depth_m) or not wet.any():
+            return 0
+        zeta = np.where(wet, zeta_min_m(), 0.0)  # a lower surface puts every level less deep under it
+        under_surface_m = zeta[..., None] - z_levels(self.s, self.cs, h, zeta, self.hc_m, self.vtransform)
+        at_or_below = (under_surface_m >= max_depth_m).sum(axis=-1)[wet]  # levels bottom first
+        return int(max(at_or_below.min() - 2, 0))
+
+
+@dataclass
+class Levels(VerticalCoordinate):
+    """Fixed depth levels (m, positive down, increasing); ``cut_bottom``: the source's deeper
+    levels were left out (a subset)."""
+
+    depths_m: np.ndarray
+    cut_bottom: bool = False
+    kind: VerticalKind = "levels"
+    nan_reason: int = BELOW_BOTTOM
+
+    def max_depth_m(self, water: np.ndarray) -> float:
+        return float(self.depths_m[-1])
+
+    def column_z_m(self, j: int, i: int, zeta_m: Callable[[], float]) -> np.ndarray:
+        return -self.depths_m[::-1]
+
+    def bracket(self, depth_m, horiz, zeta_m) -> Bracket:
+        zc = -self.depths_m[::-1]  # ascending z (deepest first), like ROMS
+        target = -depth_m
+        deeper = depth_m > self.depths_m[-1] + 1e-9
+        below, cut = deeper & ~self.cut_bottom, deeper & self.cut_bottom
+        n_lev = zc.size
+        above = np.searchsorted(zc, target, side="left")  # levels strictly below the target
+        lo, hi = np.clip(above - 1, 0, n_lev - 1), np.clip(above, 0, n_lev - 1)
+        z_lo, z_hi = zc[lo], zc[hi]
+        wz = np.where(hi > lo, (target - z_lo) / np.where(hi > lo, z_hi - z_lo, 1.0), 0.0)
+        return n_lev - 1 - lo, n_lev - 1 - hi, wz, below, cut  # back to the file's order (shallowest first)
+
+    def levels_cut(self, max_depth_m, box, water, zeta_min_m) -> int:
+        """The levels below the first one at or below ``max_depth_m``."""
+        if not np.isfinite(max_depth_m):
+            return 0
+        n_keep = min(int(np.searchsorted(self.depths_m, max_depth_m, side="left")) + 1, self.depths_m.size)
+        return self.depths_m.size - n_keep
+
+
+@dataclass
+class Depthless(VerticalCoordinate):
+    """No levels: the same (surface or depth-averaged) current at every depth."""
+
+    kind: VerticalKind = "none"
+
+    def max_depth_m(self, water: np.ndarray) -> float:
+        return float("inf")
+
+    def column_z_m(self, j: int, i: int, zeta_m: Callable[[], float]) -> np.ndarray:
+        raise ValueError("depth-independent currents have no levels")
+
+    def bracket(self, depth_m, horiz, zeta_m) -> None:
+        return None
+
+    def levels_cut(self, max_depth_m, box, water, zeta_min_m) -> int:
+        return 0

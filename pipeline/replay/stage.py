@@ -97,7 +97,7 @@ def _ocean_for(deployment_dir: Path, mission: str, ocean: OceanReader | None) ->
     if ocean is not None:
         return ocean
     try:
-        from pipeline.ocean.fetch import open_fetched
+        from pipeline.ocean import open_fetched
     except ImportError as exc:
         raise ReplayError(f"{deployment_dir}: no ocean reader given and pipeline.ocean.open_fetched is not "
                           "available; pass ocean= or run the fetch stage") from exc

@@ -29,7 +29,7 @@ line is the user's explicit choice and is not restricted), ``ocean_cache_dir`` u
 root; and an output that overlaps an input (the deployment's folder or cache inside an archive,
 cache or ocean folder, or an input inside the deployment's folder) is refused
 (:func:`check_overlap`). Symbolic links are resolved before the checks; a local ``template`` ocean
-path is checked again after expansion (:func:`pipeline.ocean.fetch`).
+path is checked again after expansion (:func:`pipeline.ocean.open.template_paths`).
 """
 
 from __future__ import annotations
@@ -46,7 +46,8 @@ from pipeline import PROJECT_ROOT
 from pipeline.config import SYNTHETIC_KEYS, OceanSourceSpec, ReplayParams, UkfNoise
 from pipeline.errors import ConfigError
 from pipeline.layout import DeploymentLayout
-from pipeline.types import OceanKind, OceanLocation
+from pipeline.ocean import product
+from pipeline.types import OceanLocation
 
 #: the folder holding ``pipeline/``: the project checkout when the package runs from one
 ROOT = PROJECT_ROOT
@@ -265,9 +266,7 @@ def _ocean(ctx: _Ctx, table: Any, name: str, generated: Path | None) -> OceanSou
     loc = table.get("location")
     if loc not in get_args(OceanLocation):
         raise ctx.fail("ocean.location", f"expected one of {', '.join(get_args(OceanLocation))}, got {loc!r}")
-    kind = table.get("kind", "roms")
-    if kind not in get_args(OceanKind):
-        raise ctx.fail("ocean.kind", f"expected one of {', '.join(get_args(OceanKind))}, got {kind!r}")
+    kind = product.check_kind(table.get("kind", "roms"), lambda problem: ctx.fail("ocean.kind", problem))
     kw: dict[str, Any] = {"name": table.get("name", f"{name}-ocean"), "location": loc, "kind": kind}
     if not isinstance(kw["name"], str) or not kw["name"]:
         raise ctx.fail("ocean.name", f"expected a non-empty string, got {kw['name']!r}")

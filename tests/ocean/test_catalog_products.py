@@ -19,7 +19,7 @@ from pipeline import io
 from pipeline.ocean import fetch, open_fetched
 from pipeline.ocean.base import OK
 from pipeline.ocean.generator import write_roms
-from pipeline.ocean.source import spec_from_argument
+from pipeline.ocean.spec import spec_from_argument
 from pipeline.ocean.zoo import UniformCurrent
 from pipeline.run.catalog import ROOT
 from pipeline.schema import SEGMENTS
@@ -144,7 +144,7 @@ def test_copernicus_entry_says_how_to_get_the_toolbox():
         import copernicusmarine  # noqa: F401
     except ImportError:
         from pipeline.errors import ConfigError
-        from pipeline.ocean.source import open_copernicus
+        from pipeline.ocean.open import open_copernicus
 
         with pytest.raises(ConfigError, match=r"glider-replay\[copernicus\]"):
             open_copernicus(spec_from_argument(str(CATALOG / "copernicus-glo-phy.toml")).path)

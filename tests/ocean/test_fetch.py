@@ -14,8 +14,9 @@ import xarray as xr
 from pipeline import io
 from pipeline.config import OceanSourceSpec, ReplayParams
 from pipeline.errors import FetchError, NotCoveredError, OutsideTemporalCoverageError
-from pipeline.ocean import fetch, open_fetched, open_reader, source
-from pipeline.ocean.fetch import MAX_PAD_M
+from pipeline.ocean import fetch, open_fetched, open_reader
+from pipeline.ocean import remote as ocean_remote
+from pipeline.ocean.plan import MAX_PAD_M
 from pipeline.ocean.base import OK
 from pipeline.schema import SEGMENTS
 from tests.conftest import ROMS
@@ -96,7 +97,7 @@ def test_fetch_from_file_caches_subset_and_records_coverage(deployment, tmp_path
 
 
 def test_fetch_over_http_byte_ranges_matches_file_and_survives_a_server_stop(deployment, tmp_path, monkeypatch):
-    monkeypatch.setattr(source, "RETRY_DELAY_S", 0.01)
+    monkeypatch.setattr(ocean_remote, "RETRY_DELAY_S", 0.01)
     # xarray retries each failed remote read itself (6 times, 0.5 s doubling: ~30 s); keep them quick here
     import xarray.backends.netCDF4_ as xr_nc4
 
@@ -221,7 +222,7 @@ def test_template_and_glob_sources_of_hourly_files(tmp_path):
 def test_source_descriptor_from_the_catalog():
     from pathlib import Path
 
-    from pipeline.ocean.source import spec_from_argument
+    from pipeline.ocean.spec import spec_from_argument
 
     root = Path(__file__).resolve().parents[2]
     spec = spec_from_argument(str(root / "catalog" / "ocean" / "txla.toml"))
@@ -369,7 +370,7 @@ def test_fetch_over_opendap_matches_file_and_survives_a_server_stop(deployment, 
     a FetchError after the retries and leaves nothing; the next run completes."""
     from tests.ocean.dap_server import DapServer
 
-    monkeypatch.setattr(source, "RETRY_DELAY_S", 0.01)
+    monkeypatch.setattr(ocean_remote, "RETRY_DELAY_S", 0.01)
     import xarray.backends.netCDF4_ as xr_nc4
 
     monkeypatch.setattr(xr_nc4, "robust_getitem", functools.partial(xr_nc4.robust_getitem, max_retries=1,
@@ -397,14 +398,14 @@ def test_fetch_over_opendap_matches_file_and_survives_a_server_stop(deployment, 
         with pytest.raises(FetchError, match="failed after 4 attempts"):
             fetch(deployment, spec, tmp_path / "c2")
     assert not list((tmp_path / "c2").glob("*.nc")) and not (deployment / "ocean").exists()
-    monkeypatch.setattr(source, "REMOTE_TIMEOUT_S", 1)
+    monkeypatch.setattr(ocean_remote, "REMOTE_TIMEOUT_S", 1)
     with DapServer(served) as srv:
         spec = OceanSourceSpec(name="txla", location="opendap", path=srv.url(TXLA.name))
         srv.pause()  # accepts connections, never answers
         with pytest.raises(FetchError, match="failed after 4 attempts"):
             fetch(deployment, spec, tmp_path / "c2")
         srv.resume()  # answers again (first the requests it held): the next run completes
-        monkeypatch.setattr(source, "REMOTE_TIMEOUT_S", 60)
+        monkeypatch.setattr(ocean_remote, "REMOTE_TIMEOUT_S", 60)
         res = fetch(deployment, spec, tmp_path / "c2")
     with xr.open_dataset(res.fetched[0]) as a, xr.open_dataset(local.fetched[0]) as b:
         np.testing.assert_array_equal(a.u.values, b.u.values)

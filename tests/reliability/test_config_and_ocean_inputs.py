@@ -13,7 +13,7 @@ import pytest
 from pipeline.config import OceanSourceSpec
 from pipeline.errors import ConfigError
 from pipeline.ocean import open_reader
-from pipeline.ocean.fetch import _check_expanded
+from pipeline.ocean.open import check_expanded as _check_expanded
 from pipeline.run.catalog import load_descriptor
 from tests.conftest import ROMS
 

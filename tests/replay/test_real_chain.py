@@ -14,7 +14,7 @@ from pipeline import geo
 from pipeline.config import OceanSourceSpec, ReplayParams
 from pipeline.ingest import ingest
 from pipeline.io import read_table
-from pipeline.ocean.fetch import fetch
+from pipeline.ocean import fetch
 from pipeline.replay import replay
 from pipeline.replay.stage import problem_flags
 from pipeline.reports import report

@@ -1,63 +1,29 @@
-"""Opening ocean sources: a file, a glob or directory of files, an OPeNDAP URL (or an HTTP URL
-read by byte ranges, ``url#mode=bytes``), or an opened ``xarray.Dataset``, as an
-:class:`~pipeline.ocean.base.OceanReader`. Remote opens retry with exponential backoff."""
+"""Opening ocean sources: a file, a glob or directory of files, a URL/path template, an OPeNDAP
+URL (or an HTTP URL read by byte ranges, ``url#mode=bytes``), a Copernicus Marine dataset, or an
+opened ``xarray.Dataset``, as the reader of its product (:mod:`pipeline.ocean.product`). Remote
+opens retry (:mod:`pipeline.ocean.remote`)."""
 
 from __future__ import annotations
 
 import glob as globlib
 import os
-import re
-import tomllib
-import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
-from typing import TypeVar
 
 import netCDF4
 import numpy as np
+import pandas as pd
 import xarray as xr
 
 from pipeline.config import OceanSourceSpec
-from pipeline.errors import ConfigError, FetchError
-from pipeline.log import get_logger
-from pipeline.ocean.gridded import GriddedReader
-from pipeline.ocean.products import open_product
-from pipeline.ocean.roms import decode_times, open_roms
-from pipeline.types import OceanKind
+from pipeline.errors import ConfigError
+from pipeline.ocean import product
+from pipeline.ocean.product import SubsettableReader
+from pipeline.ocean.remote import is_remote, set_timeout, with_retries
+from pipeline.ocean.roms import decode_times
 
-log = get_logger(__name__)
-T = TypeVar("T")
-
-#: attempts and first delay (s) of the retries of remote reads; the delay doubles each time
-RETRY_ATTEMPTS = 4
-RETRY_DELAY_S = 0.25
-#: seconds netCDF-C waits for a remote server's answer (its HTTP.TIMEOUT; by default it waits
-#: forever on a server that accepts the connection and never answers)
-REMOTE_TIMEOUT_S = 60
-
-
-def is_remote(path: str) -> bool:
-    return "://" in str(path)
-
-
-def with_retries(fn: Callable[[], T], what: str, *, attempts: int | None = None,
-                 delay_s: float | None = None) -> T:
-    """Call ``fn`` up to ``attempts`` times (default :data:`RETRY_ATTEMPTS`), sleeping
-    ``delay_s``, 2 ``delay_s``, ... (default :data:`RETRY_DELAY_S`) between tries; raise
-    :class:`FetchError` naming ``what`` and the last error when all fail."""
-    attempts = RETRY_ATTEMPTS if attempts is None else attempts
-    delay_s = RETRY_DELAY_S if delay_s is None else delay_s
-    last: Exception | None = None
-    for attempt in range(attempts):
-        try:
-            return fn()
-        except (OSError, RuntimeError, ValueError, KeyError) as exc:  # netCDF4 raises OSError/RuntimeError
-            last = exc
-            log.warning("%s: attempt %d/%d failed: %s", what, attempt + 1, attempts, exc)
-            if attempt + 1 < attempts:
-                time.sleep(delay_s * 2**attempt)
-    raise FetchError(f"{what}: failed after {attempts} attempts ({type(last).__name__}: {last}); "
-                     "check that the server or file is reachable and re-run (cached subsets are kept)")
+#: the Copernicus Marine toolbox reads these (or the file of ``copernicusmarine login``)
+COPERNICUS_ENV = ("COPERNICUSMARINE_SERVICE_USERNAME", "COPERNICUSMARINE_SERVICE_PASSWORD")
 
 
 def source_paths(spec: OceanSourceSpec) -> list[str]:
@@ -72,14 +38,36 @@ def source_paths(spec: OceanSourceSpec) -> list[str]:
         paths = sorted(str(p) for p in Path(spec.path).glob("*.nc"))
     else:
         raise ConfigError(f"ocean source {spec.name!r}: location {spec.location!r} needs times; use "
-                          "pipeline.ocean.fetch (it expands templates and generates synthetic sources)")
+                          "pipeline.ocean.fetch() (it expands templates and generates synthetic sources)")
     if not paths:
         raise ConfigError(f"ocean source {spec.name!r}: no files match {spec.path!r}")
     return paths
 
 
-#: the Copernicus Marine toolbox reads these (or the file of ``copernicusmarine login``)
-COPERNICUS_ENV = ("COPERNICUSMARINE_SERVICE_USERNAME", "COPERNICUSMARINE_SERVICE_PASSWORD")
+def check_expanded(spec: OceanSourceSpec, paths: list[str]) -> None:
+    """A local template's expanded paths must stay in the folder before its first ``{``: a
+    ``../`` in the expanded part (or a time format producing one) is refused."""
+    head = spec.path.split("{", 1)[0]
+    folder = Path(os.path.normpath(head if head.endswith("/") else os.path.dirname(head)))
+    for p in paths:
+        if not is_remote(p) and not Path(os.path.normpath(p)).is_relative_to(folder):
+            raise ConfigError(f"ocean source {spec.name!r}: template {spec.path!r} expands to {p}, outside its "
+                              f"folder {folder}; keep the {{time}} part inside the folder's file names")
+
+
+def template_paths(spec: OceanSourceSpec, t0: np.datetime64, t1: np.datetime64) -> list[str]:
+    """The existing files (or URLs) of a ``template`` source, one per ``template_step_h``, from
+    one step before ``t0`` through two after ``t1``."""
+    step_s = int(round(spec.template_step_h * 3600))
+    s0 = (t0.astype("datetime64[s]").astype(np.int64) // step_s - 1) * step_s
+    s1 = (t1.astype("datetime64[s]").astype(np.int64) // step_s + 2) * step_s
+    stamps = np.arange(s0, s1, step_s).astype("datetime64[s]")
+    paths = [spec.path.format(time=pd.Timestamp(s).to_pydatetime()) for s in stamps]
+    check_expanded(spec, paths)
+    paths = [p for p in dict.fromkeys(paths) if is_remote(p) or Path(p).is_file()]
+    if not paths:
+        raise ConfigError(f"ocean source {spec.name!r}: no files of template {spec.path!r} for {t0}..{t1}")
+    return paths
 
 
 def open_copernicus(dataset_id: str) -> xr.Dataset:
@@ -156,40 +144,27 @@ def open_dataset(paths: Sequence[str], what: str, retry: bool = True) -> xr.Data
     opener = (lambda: one(paths[0])) if len(paths) == 1 else many
     if not any(is_remote(p) for p in paths):
         return opener()
-    netCDF4.rc_set("HTTP.TIMEOUT", str(int(REMOTE_TIMEOUT_S)))
+    set_timeout()
     return with_retries(opener, what) if retry else opener()
 
 
-def detect_kind(ds: xr.Dataset) -> OceanKind:
-    """``roms`` when the dataset has ROMS grid variables, ``cf`` when currents carry CF
-    standard names, else ``depth_level``."""
-    if "lat_rho" in ds.variables or "xi_rho" in ds.dims:
-        return "roms"
-    if any(ds[v].attrs.get("standard_name", "").startswith(("eastward_sea_water", "surface_eastward_sea_water"))
-           for v in ds.data_vars):
-        return "cf"
-    return "depth_level"
+def reader_from_dataset(ds: xr.Dataset, name: str, kind: str | None = None,
+                        options: dict | None = None) -> SubsettableReader:
+    """The reader of the product ``kind`` (detected from the variables when None) over ``ds``."""
+    found = product.get(kind, name) if kind else product.detect(ds)
+    return found.open(ds, name, options)
 
 
-def reader_from_dataset(ds: xr.Dataset, name: str, kind: OceanKind | None = None,
-                        options: dict | None = None) -> GriddedReader:
-    kind = kind or detect_kind(ds)
-    if kind == "roms":
-        return open_roms(ds, name, options)
-    if kind in ("depth_level", "cf"):
-        return open_product(ds, name, kind, options)
-    raise ConfigError(f"{name}: unknown ocean kind {kind!r} (roms, depth_level, cf)")
-
-
-def open_reader(source: str | Path | OceanSourceSpec | xr.Dataset, kind: OceanKind | None = None,
-                options: dict | None = None) -> GriddedReader:
+def open_reader(source: str | Path | OceanSourceSpec | xr.Dataset, kind: str | None = None,
+                options: dict | None = None) -> SubsettableReader:
     """Open an ocean source for sampling.
 
     Parameters
     ----------
     source : a path (file, glob pattern or directory), a URL (OPeNDAP, or ``http...#mode=bytes``),
         an :class:`OceanSourceSpec` (file / glob / directory / opendap), or an xarray Dataset.
-    kind : ``roms``, ``depth_level`` or ``cf``; detected from the variables when None.
+    kind : a registered product (:func:`pipeline.ocean.product.names`: ``roms``, ``depth_level``,
+        ``cf``, ...); detected from the variables when None.
     options : reader parameters (ROMS: Vtransform, Vstretching, theta_s, theta_b, hc; variable names).
     """
     if isinstance(source, xr.Dataset):
@@ -211,42 +186,3 @@ def open_reader(source: str | Path | OceanSourceSpec | xr.Dataset, kind: OceanKi
     if not paths:
         raise ConfigError(f"ocean source {text!r}: no NetCDF files found")
     return reader_from_dataset(open_dataset(paths, text), Path(text.split("#")[0]).stem or text, kind, options)
-
-
-def spec_from_argument(text: str, kind: OceanKind | None = None, name: str | None = None) -> OceanSourceSpec:
-    """An :class:`OceanSourceSpec` from a command-line argument: an ocean descriptor
-    (``catalog/ocean/*.toml``: an ``[ocean]`` table of OceanSourceSpec fields, relative paths
-    against the file's folder), a URL (``opendap``; ``{time:...}`` in it: ``template``), a glob
-    pattern, a directory or a file."""
-    if text.endswith(".toml"):
-        path = Path(text)
-        if not path.is_file():
-            raise ConfigError(f"ocean descriptor {text} not found")
-        with open(path, "rb") as fh:
-            table = tomllib.load(fh).get("ocean")
-        if not isinstance(table, dict) or "location" not in table:
-            raise ConfigError(f"{text}: expected an [ocean] table with at least 'location' (and 'path')")
-        table = dict(table)
-        table.setdefault("name", path.stem)
-        if kind:
-            table["kind"] = kind
-        if table["location"] in ("file", "glob", "directory", "template") and not is_remote(table.get("path", "")):
-            table["path"] = str(path.parent / table.get("path", ""))
-        try:
-            return OceanSourceSpec(**table)
-        except TypeError as exc:
-            raise ConfigError(f"{text}: unknown [ocean] key ({exc}); allowed: name, location, path, kind, "
-                              "template_step_h, margin_deg, synthetic") from exc
-    base = Path(text.split("#")[0].split("{")[0])
-    stem = name or re.sub(r"[^A-Za-z0-9_.-]+", "_", base.stem).strip("_.") or base.parent.name or "ocean"
-    if "{time" in text:
-        location = "template"
-    elif is_remote(text):
-        location = "opendap"
-    elif any(c in text for c in "*?["):
-        location = "glob"
-    elif Path(text).is_dir():
-        location = "directory"
-    else:
-        location = "file"
-    return OceanSourceSpec(name=stem, location=location, path=text, kind=kind or "roms")
