@@ -45,11 +45,15 @@ def verified(path: Path) -> str | None:
     return None
 
 
+def safe_name(name: str) -> str:
+    """``name`` usable in a file name (runs of other characters as ``_``; may be empty)."""
+    return re.sub(r"[^A-Za-z0-9_.-]+", "_", name).strip("_.")
+
+
 def subset_path(cache_dir: Path, source_name: str, *request) -> Path:
     """``cache_dir/<source>-<key>.nc``: the file of one subset, ``key`` the first 16 hex digits of
     the SHA-256 of the ``request`` (source, variables, box, times, depths ...)."""
-    safe = re.sub(r"[^A-Za-z0-9_.-]+", "_", source_name).strip("_.") or "ocean"
-    return Path(cache_dir) / f"{safe}-{io.digest_json(request)[:16]}.nc"
+    return Path(cache_dir) / f"{safe_name(source_name) or 'ocean'}-{io.digest_json(request)[:16]}.nc"
 
 
 #: the encoding a subset keeps of its source: packed products (HYCOM's shorts with scale_factor)

@@ -3,41 +3,33 @@ descriptor (``catalog/ocean/*.toml``), a URL, a URL/path template, a glob, a dir
 
 from __future__ import annotations
 
-import re
-import tomllib
 from pathlib import Path
 
 from pipeline.config import OceanSourceSpec
-from pipeline.errors import ConfigError
+from pipeline.config_reader import ConfigReader, ocean_spec, read_toml
+from pipeline.ocean import product
+from pipeline.ocean.cache import safe_name
 from pipeline.ocean.remote import is_remote
 
 
 def spec_from_argument(text: str, kind: str | None = None, name: str | None = None) -> OceanSourceSpec:
     """An :class:`OceanSourceSpec` from a command-line argument: an ocean descriptor
-    (``catalog/ocean/*.toml``: an ``[ocean]`` table of OceanSourceSpec fields, relative paths
-    against the file's folder), a URL (``opendap``; ``{time:...}`` in it: ``template``), a glob
+    (``catalog/ocean/*.toml``: an ``[ocean]`` table of OceanSourceSpec fields, checked as the
+    catalog's are, :func:`pipeline.config_reader.ocean_spec`; relative paths against the file's
+    folder; ``kind`` overrides its kind), a URL (``opendap``; ``{time:...}`` in it: ``template``), a glob
     pattern, a directory or a file."""
     if text.endswith(".toml"):
         path = Path(text)
-        if not path.is_file():
-            raise ConfigError(f"ocean descriptor {text} not found")
-        with open(path, "rb") as fh:
-            table = tomllib.load(fh).get("ocean")
-        if not isinstance(table, dict) or "location" not in table:
-            raise ConfigError(f"{text}: expected an [ocean] table with at least 'location' (and 'path')")
-        table = dict(table)
-        table.setdefault("name", path.stem)
-        if kind:
-            table["kind"] = kind
-        if table["location"] in ("file", "glob", "directory", "template") and not is_remote(table.get("path", "")):
-            table["path"] = str(path.parent / table.get("path", ""))
-        try:
-            return OceanSourceSpec(**table)
-        except TypeError as exc:
-            raise ConfigError(f"{text}: unknown [ocean] key ({exc}); allowed: name, location, path, kind, "
-                              "template_step_h, margin_deg, synthetic") from exc
+        doc = read_toml(path, "ocean descriptor")
+        reader = ConfigReader(path)
+        reader.unknown("", doc, ("ocean",))
+        table = doc.get("ocean")
+        if not isinstance(table, dict):
+            raise reader.fail("ocean", "missing: an ocean descriptor holds an [ocean] table (location, path, kind ...)")
+        table = {**table, "kind": kind} if kind else table
+        return ocean_spec(reader, table, path.stem, product.names())
     base = Path(text.split("#")[0].split("{")[0])
-    stem = name or re.sub(r"[^A-Za-z0-9_.-]+", "_", base.stem).strip("_.") or base.parent.name or "ocean"
+    stem = name or safe_name(base.stem) or base.parent.name or "ocean"
     if "{time" in text:
         location = "template"
     elif is_remote(text):

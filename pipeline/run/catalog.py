@@ -37,17 +37,16 @@ from __future__ import annotations
 import dataclasses
 import os
 import re
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, get_args
+from typing import Any
 
 from pipeline import PROJECT_ROOT
-from pipeline.config import SYNTHETIC_KEYS, OceanSourceSpec, ReplayParams, UkfNoise
+from pipeline.config import OceanSourceSpec, ReplayParams, UkfNoise
+from pipeline.config_reader import ConfigReader, ocean_spec, read_toml
 from pipeline.errors import ConfigError
 from pipeline.layout import DeploymentLayout
 from pipeline.ocean import product
-from pipeline.types import OceanLocation
 
 #: the folder holding ``pipeline/``: the project checkout when the package runs from one
 ROOT = PROJECT_ROOT
@@ -158,82 +157,7 @@ def generated_root(output: Path, seed: int | None) -> Path:
     return output / "_generated" / (f"seed-{seed}" if seed is not None else "")
 
 
-class _Ctx:
-    """Error messages that name the descriptor file and the key."""
-
-    def __init__(self, path: Path):
-        self.path = path
-        self.base = path.parent
-
-    def fail(self, key: str, problem: str) -> ConfigError:
-        return ConfigError(f"{self.path}: key '{key}': {problem}")
-
-    def path_of(self, key: str, value: Any, *, write: bool | list[Path] = False, must_exist: bool = True,
-                kind: str = "path") -> Path:
-        """An absolute path from a descriptor value; ``write``: it must lie under the descriptor's
-        folder or the project root (or under the given roots)."""
-        if not isinstance(value, str) or not value:
-            raise self.fail(key, f"expected a {kind} (a non-empty string), got {value!r}")
-        p = Path(value).expanduser()
-        p = (p if p.is_absolute() else self.base / p).resolve()
-        roots = write if isinstance(write, list) else list(dict.fromkeys([self.base.resolve(), ROOT,
-                                                                           Path.cwd().resolve()]))
-        if write and not any(p.is_relative_to(r) for r in roots):
-            raise self.fail(key, f"{p} lies outside the allowed roots {', '.join(map(str, roots))} of what is "
-                                 "written; write under one of them")
-        if must_exist and not p.exists():
-            raise self.fail(key, f"{p} does not exist; fix the path (relative paths start at {self.base})")
-        return p
-
-    def paths(self, key: str, value: Any, *, must_exist: bool = True) -> tuple[Path, ...]:
-        items = [value] if isinstance(value, str) else value
-        if not isinstance(items, list) or not items:
-            raise self.fail(key, f"expected a path or a non-empty list of paths, got {value!r}")
-        return tuple(self.path_of(f"{key}[{i}]", v, must_exist=must_exist) for i, v in enumerate(items))
-
-    def strings(self, key: str, value: Any) -> tuple[str, ...]:
-        if not isinstance(value, list) or not all(isinstance(v, str) and v for v in value):
-            raise self.fail(key, f"expected a list of non-empty strings, got {value!r}")
-        return tuple(value)
-
-    def unknown(self, key: str, table: dict, allowed) -> None:
-        extra = sorted(set(table) - set(allowed))
-        if extra:
-            raise self.fail(f"{key}{extra[0]}", f"unknown key; allowed: {', '.join(sorted(allowed))}")
-
-
-def _coerce(ctx: _Ctx, key: str, value: Any, default: Any) -> Any:
-    """Check a TOML value against the type of the dataclass default it replaces."""
-    if isinstance(default, bool) or default is None:  # None: the optional bools (current_correction)
-        if isinstance(value, bool):
-            return value
-        if default is None and value == "auto":
-            return None
-        alt = ' or "auto"' if default is None else ""
-        raise ctx.fail(key, f"expected true or false{alt}, got {value!r}")
-    if isinstance(default, int) and not isinstance(default, float) and isinstance(value, int) \
-            and not isinstance(value, bool):
-        return value
-    if isinstance(default, float) and isinstance(value, int | float) and not isinstance(value, bool):
-        return float(value)
-    if isinstance(default, str) and isinstance(value, str):
-        return value
-    if isinstance(default, tuple) and isinstance(value, list) and len(value) == len(default) \
-            and all(isinstance(v, int | float) and not isinstance(v, bool) for v in value):
-        return tuple(float(v) for v in value)
-    raise ctx.fail(key, f"expected {type(default).__name__}"
-                        f"{f' of {len(default)} numbers' if isinstance(default, tuple) else ''}, got {value!r}")
-
-
-def _params(ctx: _Ctx, section: str, table: Any, cls: type, skip: tuple[str, ...] = ()) -> dict[str, Any]:
-    if not isinstance(table, dict):
-        raise ctx.fail(section, f"expected a table [{section}], got {table!r}")
-    defaults = {f.name: getattr(cls(), f.name) for f in dataclasses.fields(cls) if f.name not in skip}
-    ctx.unknown(f"{section}.", table, defaults)
-    return {k: _coerce(ctx, f"{section}.{k}", v, defaults[k]) for k, v in table.items()}
-
-
-def _simulate(ctx: _Ctx, table: Any) -> SimulateSpec:
+def _simulate(ctx: ConfigReader, table: Any) -> SimulateSpec:
     if not isinstance(table, dict):
         raise ctx.fail("simulate", f"expected a table [simulate], got {table!r}")
     ctx.unknown("simulate.", table, ("scenario", "seed"))
@@ -254,56 +178,12 @@ def _simulate(ctx: _Ctx, table: Any) -> SimulateSpec:
     return SimulateSpec(scenario=path.stem, scenario_path=path, seed=seed)
 
 
-def _ocean(ctx: _Ctx, table: Any, name: str, generated: Path | None) -> OceanSourceSpec:
+def _ocean(ctx: ConfigReader, table: Any, name: str, generated: Path | None) -> OceanSourceSpec:
     if table is None:
         if generated is None:
             raise ctx.fail("ocean", "missing: give an [ocean] table (location, path, kind ...)")
         return OceanSourceSpec(name=f"{name}-model", location="glob", path=str(generated / "ocean" / "*.nc"))
-    if not isinstance(table, dict):
-        raise ctx.fail("ocean", f"expected a table [ocean], got {table!r}")
-    fields = {f.name: f for f in dataclasses.fields(OceanSourceSpec)}
-    ctx.unknown("ocean.", table, fields)
-    loc = table.get("location")
-    if loc not in get_args(OceanLocation):
-        raise ctx.fail("ocean.location", f"expected one of {', '.join(get_args(OceanLocation))}, got {loc!r}")
-    kind = product.check_kind(table.get("kind", "roms"), lambda problem: ctx.fail("ocean.kind", problem))
-    kw: dict[str, Any] = {"name": table.get("name", f"{name}-ocean"), "location": loc, "kind": kind}
-    if not isinstance(kw["name"], str) or not kw["name"]:
-        raise ctx.fail("ocean.name", f"expected a non-empty string, got {kw['name']!r}")
-    for k in ("template_step_h", "margin_deg"):
-        if k in table:
-            kw[k] = _coerce(ctx, f"ocean.{k}", table[k], getattr(OceanSourceSpec("x", "file"), k))
-    if "synthetic" in table:
-        if loc != "synthetic" or not isinstance(table["synthetic"], dict):
-            raise ctx.fail("ocean.synthetic", "expected a table of generator options, only with location = 'synthetic'")
-        ctx.unknown("ocean.synthetic.", table["synthetic"], SYNTHETIC_KEYS)
-        kw["synthetic"] = dict(table["synthetic"])
-    path = table.get("path", "")
-    if loc in ("file", "directory", "glob"):
-        if loc == "glob":
-            if not isinstance(path, str) or not path:
-                raise ctx.fail("ocean.path", f"expected a glob pattern, got {path!r}")
-            parent = ctx.path_of("ocean.path", str(Path(path).parent) or ".", must_exist=generated is None)
-            path = str(parent / Path(path).name)
-            if generated is None and not list(parent.glob(Path(path).name)):
-                raise ctx.fail("ocean.path", f"no file matches {path}")
-        else:
-            path = str(ctx.path_of("ocean.path", path, must_exist=generated is None))
-    elif loc in ("opendap", "template", "copernicusmarine"):
-        if not isinstance(path, str) or not path:
-            raise ctx.fail("ocean.path", f"expected a URL, template or dataset id for location '{loc}', got {path!r}")
-        if loc == "template" and "://" not in path:  # local files: the fixed folder part obeys the roots
-            head = Path(path.split("{", 1)[0])
-            folder = head if path.split("{", 1)[0].endswith("/") else head.parent
-            fixed = ctx.path_of("ocean.path", str(folder), must_exist=False)
-            path = str(fixed / os.path.relpath(path, folder))
-    elif path:
-        raise ctx.fail("ocean.path", "a synthetic source has no path; put generator options in [ocean.synthetic]")
-    kw["path"] = path
-    try:
-        return OceanSourceSpec(**kw)
-    except ConfigError as exc:
-        raise ConfigError(f"{ctx.path}: {exc}") from None
+    return ocean_spec(ctx, table, f"{name}-ocean", product.names(), generated)
 
 
 def load_descriptor(path: Path) -> Deployment:
@@ -328,13 +208,8 @@ def load_descriptor(path: Path) -> Deployment:
     path = Path(path).resolve()
     if path.suffix != ".toml":
         raise ConfigError(f"{path}: a deployment descriptor must be a .toml file")
-    try:
-        doc = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: descriptor not found") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{path}: not valid TOML: {exc}") from None
-    ctx = _Ctx(path)
+    doc = read_toml(path, "descriptor")
+    ctx = ConfigReader(path)
     ctx.unknown("", doc, TOP_KEYS)
     name = doc.get("name")
     if not isinstance(name, str) or not _NAME.match(name) or name.startswith((".", "_")):
@@ -357,8 +232,8 @@ def load_descriptor(path: Path) -> Deployment:
             raise ctx.fail(f"cache_dirs[{i}]", f"{c} is not a folder")
     ocean_cache = (ctx.path_of("ocean_cache_dir", doc["ocean_cache_dir"], write=[output], must_exist=False)
                    if "ocean_cache_dir" in doc else None)
-    ukf_kw = _params(ctx, "ukf", doc.get("ukf", {}), UkfNoise)
-    replay_kw = _params(ctx, "replay", doc.get("replay", {}), ReplayParams, skip=("ukf",))
+    ukf_kw = ctx.fields("ukf", doc.get("ukf", {}), UkfNoise)
+    replay_kw = ctx.fields("replay", doc.get("replay", {}), ReplayParams, skip=("ukf",))
     try:
         replay = ReplayParams(**replay_kw, ukf=UkfNoise(**ukf_kw))
     except ConfigError as exc:

@@ -11,8 +11,8 @@ keys.
 
 from __future__ import annotations
 
+import functools
 import re
-import tomllib
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
 from typing import Any, get_args
@@ -20,6 +20,7 @@ from typing import Any, get_args
 import numpy as np
 
 from pipeline.config import PAPER_MAX_DEPTH_M, PAPER_PITCH_DEG, PAPER_SPEED_MPS
+from pipeline.config_reader import no_extra, read_toml, take
 from pipeline.errors import ConfigError
 from pipeline.types import AimMethod, ModelErrorKind, OnboardForm, SimFlightModel
 
@@ -170,22 +171,8 @@ class Scenario:
         return replace(self, model_error=replace(self.model_error, rms_mps=float(rms_mps)))
 
 
-def _take(table: dict, key: str, kind: type | tuple, where: str, default: Any = ...) -> Any:
-    if key not in table:
-        if default is ...:
-            raise ConfigError(f"{where}: missing key '{key}'")
-        return default
-    value = table.pop(key)
-    if kind is float and isinstance(value, int) and not isinstance(value, bool):
-        value = float(value)
-    if not isinstance(value, kind) or (kind in (int, float) and isinstance(value, bool)):
-        raise ConfigError(f"{where}: '{key}' must be {getattr(kind, '__name__', kind)}, got {value!r}")
-    return value
-
-
-def _no_extra(table: dict, where: str) -> None:
-    if table:
-        raise ConfigError(f"{where}: unknown key(s) {sorted(table)}; see docs/simulator.md for the allowed keys")
+#: where a scenario's keys are listed (said by the unknown-key errors)
+_no_extra = functools.partial(no_extra, see="docs/simulator.md")
 
 
 def _utc(text: str, where: str) -> np.datetime64:
@@ -205,7 +192,7 @@ def _settings(table: dict, base: GliderSettings, where: str) -> GliderSettings:
     for f in fields(GliderSettings):
         if f.name in table:
             kind = {bool: bool, float: float, str: str}.get(type(getattr(base, f.name)), str)
-            changes[f.name] = _take(table, f.name, kind, where)
+            changes[f.name] = take(table, f.name, kind, where)
     out = replace(base, **changes)
     out.validate(where)
     return out
@@ -218,11 +205,11 @@ def _in_box(lat: float, lon: float, sc_lat, sc_lon, where: str) -> None:
 
 
 def _mission(t: dict, lat_r, lon_r, where: str) -> MissionSpec:
-    start = _utc(_take(t, "start_utc", str, where), where)
-    lat0 = _take(t, "start_lat_deg", float, where)
-    lon0 = _take(t, "start_lon_deg", float, where)
+    start = _utc(take(t, "start_utc", str, where), where)
+    lat0 = take(t, "start_lat_deg", float, where)
+    lon0 = take(t, "start_lon_deg", float, where)
     _in_box(lat0, lon0, lat_r, lon_r, f"{where} start")
-    raw = _take(t, "waypoints", list, where)
+    raw = take(t, "waypoints", list, where)
     if not raw:
         raise ConfigError(f"{where}: 'waypoints' is empty; give [[lat, lon], ...] in decimal degrees")
     wpts = []
@@ -231,7 +218,7 @@ def _mission(t: dict, lat_r, lon_r, where: str) -> MissionSpec:
             raise ConfigError(f"{where}: waypoints[{i}] must be [lat, lon] (decimal degrees), got {p!r}")
         _in_box(float(p[0]), float(p[1]), lat_r, lon_r, f"{where} waypoints[{i}]")
         wpts.append((float(p[0]), float(p[1])))
-    n = _take(t, "segments", int, where)
+    n = take(t, "segments", int, where)
     if n < 1:
         raise ConfigError(f"{where}: 'segments' must be >= 1, got {n}")
     _no_extra(t, where)
@@ -239,62 +226,63 @@ def _mission(t: dict, lat_r, lon_r, where: str) -> MissionSpec:
 
 
 def _range(t: dict, key: str, where: str) -> tuple[float, float]:
-    v = _take(t, key, list, where)
+    v = take(t, key, list, where)
     if len(v) != 2 or not all(isinstance(x, (int, float)) for x in v) or not v[0] < v[1]:
         raise ConfigError(f"{where}: '{key}' must be [min, max] with min < max, got {v!r}")
     return float(v[0]), float(v[1])
 
 
 def parse_scenario(data: dict, source: str = "<dict>") -> Scenario:
-    """Validate a scenario's TOML content (as parsed by :mod:`tomllib`) into a :class:`Scenario`."""
+    """Validate a scenario's TOML content (as parsed by :func:`pipeline.config_reader.read_toml`)
+    into a :class:`Scenario`."""
     d = {k: (dict(v) if isinstance(v, dict) else v) for k, v in data.items()}
-    name = _take(d, "name", str, source)
+    name = take(d, "name", str, source)
     if not _NAME.match(name):
         raise ConfigError(f"{source}: name must match {_NAME.pattern} (it names files and missions), got {name!r}")
     where = f"{source} [scenario {name}]"
-    description = _take(d, "description", str, where, "")
-    seed = _take(d, "seed", int, where, 0)
-    region = _take(d, "region", dict, where)
+    description = take(d, "description", str, where, "")
+    seed = take(d, "seed", int, where, 0)
+    region = take(d, "region", dict, where)
     lat_r = _range(region, "lat_deg", f"{where} [region]")
     lon_r = _range(region, "lon_deg", f"{where} [region]")
     _no_extra(region, f"{where} [region]")
-    o = _take(d, "ocean", dict, where, {})
+    o = take(d, "ocean", dict, where, {})
     ocean = OceanSpec(
-        field=_take(o, "field", str, f"{where} [ocean]", "coastal"),
-        options=tuple(sorted(_take(o, "options", dict, f"{where} [ocean]", {}).items())),
-        grid_step_km=_take(o, "grid_step_km", float, f"{where} [ocean]", 2.0),
-        n_levels=_take(o, "n_levels", int, f"{where} [ocean]", 10),
-        time_step_h=_take(o, "time_step_h", float, f"{where} [ocean]", 1.0),
-        file_hours=_take(o, "file_hours", int, f"{where} [ocean]", 24),
-        angle_deg=_take(o, "angle_deg", float, f"{where} [ocean]", 0.0),
+        field=take(o, "field", str, f"{where} [ocean]", "coastal"),
+        options=tuple(sorted(take(o, "options", dict, f"{where} [ocean]", {}).items())),
+        grid_step_km=take(o, "grid_step_km", float, f"{where} [ocean]", 2.0),
+        n_levels=take(o, "n_levels", int, f"{where} [ocean]", 10),
+        time_step_h=take(o, "time_step_h", float, f"{where} [ocean]", 1.0),
+        file_hours=take(o, "file_hours", int, f"{where} [ocean]", 24),
+        angle_deg=take(o, "angle_deg", float, f"{where} [ocean]", 0.0),
     )
     _no_extra(o, f"{where} [ocean]")
     if ocean.grid_step_km <= 0 or ocean.n_levels < 2 or ocean.time_step_h <= 0 or ocean.file_hours < 1:
         raise ConfigError(f"{where} [ocean]: grid_step_km > 0, n_levels >= 2, time_step_h > 0 and file_hours >= 1 needed")
-    e = _take(d, "model_error", dict, where, {})
+    e = take(d, "model_error", dict, where, {})
     err = ModelErrorSpec(
-        rms_mps=_take(e, "rms_mps", float, f"{where} [model_error]", 0.05),
-        length_scale_km=_take(e, "length_scale_km", float, f"{where} [model_error]", 20.0),
-        time_scale_h=_take(e, "time_scale_h", float, f"{where} [model_error]", 24.0),
-        n_modes=_take(e, "n_modes", int, f"{where} [model_error]", 64),
-        kind=_take(e, "kind", str, f"{where} [model_error]", "added"),
+        rms_mps=take(e, "rms_mps", float, f"{where} [model_error]", 0.05),
+        length_scale_km=take(e, "length_scale_km", float, f"{where} [model_error]", 20.0),
+        time_scale_h=take(e, "time_scale_h", float, f"{where} [model_error]", 24.0),
+        n_modes=take(e, "n_modes", int, f"{where} [model_error]", 64),
+        kind=take(e, "kind", str, f"{where} [model_error]", "added"),
     )
     _no_extra(e, f"{where} [model_error]")
     if err.rms_mps < 0 or err.length_scale_km <= 0 or err.time_scale_h <= 0 or err.n_modes < 1:
         raise ConfigError(f"{where} [model_error]: rms_mps >= 0, positive scales and n_modes >= 1 needed, got {err!r}")
     if err.kind not in get_args(ModelErrorKind):
         raise ConfigError(f"{where} [model_error]: kind must be one of {get_args(ModelErrorKind)}, got {err.kind!r}")
-    defaults = _settings(_take(d, "glider", dict, where, {}), GliderSettings(), f"{where} [glider]")
+    defaults = _settings(take(d, "glider", dict, where, {}), GliderSettings(), f"{where} [glider]")
     gliders = []
-    for gi, g in enumerate(_take(d, "gliders", list, where)):
+    for gi, g in enumerate(take(d, "gliders", list, where)):
         gw = f"{where} gliders[{gi}]"
         g = dict(g)
-        gname = _take(g, "name", str, gw)
+        gname = take(g, "name", str, gw)
         if not _NAME.match(gname):
             raise ConfigError(f"{gw}: glider name must match {_NAME.pattern} (no '-': mission ids are "
                               f"<glider>-<year>-<yday>-<n>), got {gname!r}")
         missions = tuple(_mission(dict(m), lat_r, lon_r, f"{gw} missions[{mi}]")
-                         for mi, m in enumerate(_take(g, "missions", list, gw)))
+                         for mi, m in enumerate(take(g, "missions", list, gw)))
         if not missions:
             raise ConfigError(f"{gw}: no missions")
         settings = _settings(g, defaults, gw)
@@ -322,8 +310,4 @@ def load_scenario(path_or_name: str | Path) -> Scenario:
     if not p.is_file():
         known = sorted(x.stem for x in SCENARIOS_DIR.glob("*.toml"))
         raise ConfigError(f"scenario {path_or_name!s}: no such file {p}; known scenarios: {', '.join(known) or '(none)'}")
-    try:
-        data = tomllib.loads(p.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{p}: not valid TOML ({exc}); fix the syntax") from None
-    return parse_scenario(data, str(p))
+    return parse_scenario(read_toml(p, "scenario"), str(p))
