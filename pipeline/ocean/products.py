@@ -69,7 +69,8 @@ def open_product(ds: xr.Dataset, name: str, kind: str = "depth_level", options: 
     scale = {var.name: velocity_scale(var, where, assumed) for var in (u_var, v_var)}
     vertical: Levels | Depthless = Depthless()
     flip = False
-    if ddim is not None and ds.sizes[ddim] > 1:
+    three_d = ddim is not None and ds.sizes[ddim] > 1
+    if three_d:
         depths = np.asarray(ds[dn].values, float)
         if ds[dn].attrs.get("positive", "down") == "up" or np.nanmax(depths) <= 0:
             depths = -depths
@@ -86,14 +87,13 @@ def open_product(ds: xr.Dataset, name: str, kind: str = "depth_level", options: 
         for var in (u_var, v_var):
             a = np.asarray(var.isel({tdim: slice(k0, k1)}).transpose(*order).values, float)
             a = a[:, ::-1] if flip else a
-            if ddim is not None and not isinstance(vertical, Levels):  # one level: dropped
+            if ddim is not None and not three_d:  # one level: dropped
                 a = a[:, 0]
             a = a * scale[var.name]
             out.append(np.where(np.abs(a) < _FILL_ABOVE_MPS, a, np.nan))
         return [Snapshot(out[0][n], out[1][n], np.zeros(lat.shape)) for n in range(k1 - k0)]
 
     first = load(0, 1)[0]
-    three_d = isinstance(vertical, Levels)
     surface = first.u_east[0] if three_d else first.u_east
     surface_v = first.v_north[0] if three_d else first.v_north
     water = np.isfinite(surface) & np.isfinite(surface_v)

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
@@ -87,9 +88,9 @@ class VerticalCoordinate:
     level cut ask it, so a new vertical coordinate is one new class here."""
 
     #: the name recorded in a product's metadata
-    kind: VerticalKind
+    kind: ClassVar[VerticalKind]
     #: the reason of a point whose interpolated current is NaN (a level on land or below the bottom)
-    nan_reason: int = LAND
+    nan_reason: ClassVar[int] = LAND
 
     def max_depth_m(self, water: np.ndarray) -> float:
         """The deepest depth (m, positive down) with currents, over the sea points ``water``."""
@@ -129,7 +130,7 @@ class Sigma(VerticalCoordinate):
     hc_m: float
     vtransform: int
     cut_bottom: bool = False
-    kind: VerticalKind = "sigma"
+    kind: ClassVar[VerticalKind] = "sigma"
 
     def max_depth_m(self, water: np.ndarray) -> float:
         return float(np.max(self.h_m[water])) if water.any() else 0.0
@@ -181,8 +182,8 @@ class Levels(VerticalCoordinate):
 
     depths_m: np.ndarray
     cut_bottom: bool = False
-    kind: VerticalKind = "levels"
-    nan_reason: int = BELOW_BOTTOM
+    kind: ClassVar[VerticalKind] = "levels"
+    nan_reason: ClassVar[int] = BELOW_BOTTOM
 
     def max_depth_m(self, water: np.ndarray) -> float:
         return float(self.depths_m[-1])
@@ -214,7 +215,7 @@ class Levels(VerticalCoordinate):
 class Depthless(VerticalCoordinate):
     """No levels: the same (surface or depth-averaged) current at every depth."""
 
-    kind: VerticalKind = "none"
+    kind: ClassVar[VerticalKind] = "none"
 
     def max_depth_m(self, water: np.ndarray) -> float:
         return float("inf")
