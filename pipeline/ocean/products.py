@@ -106,21 +106,21 @@ def open_product(ds: xr.Dataset, name: str, kind: str = "depth_level", options: 
                            vertical=vertical.kind, levels_cut=int(ds.attrs.get(LEVELS_CUT_ATTR, 0)))
 
     def cut(box: Box, times: slice, max_depth_m: float) -> xr.Dataset:
-        return _subset(ds, meta, vertical, box, times, max_depth_m, dn)
+        return _subset(ds, meta, vertical, water, box, times, max_depth_m, dn)
 
     return GriddedReader(name=name, grid=CurvilinearGrid(lat, lon), times=times, load=load, water=water,
                          interior=np.ones(lat.shape, bool), vertical=vertical, meta=meta, cut=cut,
                          synthetic=bool(attrs["synthetic"]), attrs=attrs, close=ds.close)
 
 
-def _subset(ds: xr.Dataset, meta: ProductMetadata, vertical: Levels | Depthless, box: Box, times: slice,
-            max_depth_m: float, depth_name: str | None) -> xr.Dataset:
+def _subset(ds: xr.Dataset, meta: ProductMetadata, vertical: Levels | Depthless, water: np.ndarray, box: Box,
+            times: slice, max_depth_m: float, depth_name: str | None) -> xr.Dataset:
     """The currents and coordinates over ``box``, the snapshots ``times`` and the levels from the
     surface down to the first at or below ``max_depth_m`` (:meth:`Levels.levels_cut`), whichever
     way the file orders them."""
     j0, j1, i0, i1 = box
     sl = {meta.time_dim: times, meta.y_dim: slice(j0, j1 + 1), meta.x_dim: slice(i0, i1 + 1)}
-    cut = vertical.levels_cut(max_depth_m, box, np.ones(0, bool), lambda: 0.0)
+    cut = vertical.levels_cut(max_depth_m, box, water, lambda: 0.0)  # fixed levels: no free surface
     if cut and meta.depth_dim is not None and depth_name is not None:
         values = np.abs(np.asarray(ds[depth_name].values, float))
         n_keep = values.size - cut
