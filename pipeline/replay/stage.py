@@ -97,7 +97,7 @@ def _ocean_for(deployment_dir: Path, mission: str, ocean: OceanReader | None) ->
     if ocean is not None:
         return ocean
     try:
-        from pipeline.ocean.fetch import open_fetched
+        from pipeline.ocean import open_fetched
     except ImportError as exc:
         raise ReplayError(f"{deployment_dir}: no ocean reader given and pipeline.ocean.open_fetched is not "
                           "available; pass ocean= or run the fetch stage") from exc
@@ -139,7 +139,7 @@ def _aimable(seg: pd.DataFrame, speed_mps: np.ndarray, params: ReplayParams) -> 
     t0 = seg["start_time_utc"].to_numpy("datetime64[ns]")
     have_l = np.isfinite(seg["start_lat_deg"].to_numpy(float)) & np.isfinite(seg["start_lon_deg"].to_numpy(float))
     have_w = np.isfinite(seg["wpt_lat_deg"].to_numpy(float)) & np.isfinite(seg["wpt_lon_deg"].to_numpy(float))
-    reach = np.abs(seg["range_wpt_m"].to_numpy(float)) <= params.max_dive_s * speed_mps
+    reach = np.abs(seg["range_wpt_m"].to_numpy(float)) <= params.reach_m(speed_mps)
     return have_l & ~np.isnat(t0), have_w, reach
 
 

@@ -11,7 +11,7 @@ from rerun.chunk import RrdReader
 
 from pipeline import aiming
 from pipeline.export import export, verify
-from pipeline.export.sample import write_synthetic
+from pipeline.testing.export_sample import write_synthetic
 from pipeline.io import read_table
 from tests.export.conftest import rrd_tables
 from tests.export.test_rerun_entities import MAX_ENTITIES

@@ -6,7 +6,6 @@ explicit allow-list below, each entry with why it is not a path of a deployment'
 from __future__ import annotations
 
 import ast
-from pathlib import Path
 
 from pipeline.codegraph import PACKAGE
 
