@@ -59,7 +59,7 @@ def register(fmt: ExportFormat) -> ExportFormat:
 
 
 def unregister(name: str) -> None:
-    """Remove a format (a test's toy format, when the test ends)."""
+    """Remove a format (a format a test registered, when the test ends)."""
     _FORMATS.pop(name, None)
 
 

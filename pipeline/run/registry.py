@@ -126,7 +126,7 @@ def register(stage: Stage) -> Stage:
 
 
 def unregister(name: str) -> None:
-    """Remove a stage (a test's toy stage, when the test ends)."""
+    """Remove a stage (a stage a test registered, when the test ends)."""
     _STAGES.pop(name, None)
     clear_versions()
 

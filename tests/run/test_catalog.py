@@ -143,7 +143,10 @@ def test_ocean_templates_resolve_and_are_read_anywhere(tmp_path):
 
 
 def test_report_pairs_map_onto_params_and_the_report_stage(tmp_path):
-    from pipeline.run.stages import params
+    from pipeline.run.registry import StageContext, get
+
+    def params(stage, dep):
+        return get(stage).params(StageContext(dep))
 
     dep = load_descriptor(_write(tmp_path, GOOD + '[report]\npairs = [["tidal", "glider"], ["fleet", "persistence"]]\n'))
     assert dep.report.pairs == (("tidal", "glider"), ("fleet", "persistence"))
