@@ -6,19 +6,23 @@ from typing import Literal, get_args
 #: or the exact constant-current solution of |W - L - v_c T| = U T.
 OnboardForm = Literal["firmware", "exact"]
 
-#: Which aiming algorithm a virtual glider (simulator) or a replay column uses: the firmware's
-#: (``glider``), the ocean model's (``ocean``), the exact constant-current aim with the current
-#: in force (``persistence``) or with the true depth-mean current at the dive (``oracle``; the
-#: simulator's truth glider only).
-AimMethod = Literal["glider", "ocean", "persistence", "oracle"]
+#: Which aiming method of the registry (:mod:`pipeline.aiming`) a virtual glider (simulator)
+#: flies: the firmware's (``glider``), the ocean model's (``ocean``), the exact constant-current
+#: aim with the current in force (``persistence``), with the causal tidal fit of its own earlier
+#: currents (``tidal``) or the fleet's objective analysis (``fleet``), the model plus its recent
+#: bias (``hybrid``), or with the true depth-mean current at the dive (``oracle``). All but
+#: ``glider`` and ``ocean`` need the truth glider (``flight_model = "slocum"``).
+AimMethod = Literal["glider", "ocean", "persistence", "tidal", "fleet", "hybrid", "oracle"]
 
 #: The simulator's truth flight: ``slocum`` (hydrodynamic flight navigated by the firmware,
 #: :mod:`pipeline.sim.slocum`) or ``kinematic`` (the replay's own sawtooth and one aim per dive).
 SimFlightModel = Literal["slocum", "kinematic"]
 
 #: How the simulator's truth differs from its model: ``added`` (model + a correlated random
-#: current) or ``lagged`` (the model's circulation at a later time: a different field).
-ModelErrorKind = Literal["added", "lagged"]
+#: current), ``lagged`` (the model's circulation at a later time: a different field) or
+#: ``smoothed`` (the truth a real ROMS file, ``[ocean] field = "roms"``; the model its spatial
+#: low-pass plus a constant bias: :mod:`pipeline.sim.realfield`).
+ModelErrorKind = Literal["added", "lagged", "smoothed"]
 
 #: Shapes of ocean-model products a reader understands.
 OceanKind = Literal["roms", "depth_level", "cf"]

@@ -24,8 +24,9 @@ def register(sub) -> None:
     p.add_argument("--real", type=Path, action="append", default=[], metavar="DEPLOYMENT_DIR",
                    help="an ingested real deployment (its segments.parquet) whose navigation statistics are "
                         "written beside the twins' (repeatable)")
-    p.add_argument("--methods", default="glider,ocean", metavar="M1,M2,...",
-                   help="aiming methods flown side by side: glider, ocean, persistence, oracle (default glider,ocean)")
+    p.add_argument("--methods", default=None, metavar="M1,M2,...",
+                   help="aiming methods flown side by side: glider, ocean, persistence, tidal, fleet, hybrid, oracle "
+                        "(default: every registered method the simulator flies)")
     p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output directory")
     p.set_defaults(func=_run)
 
@@ -44,14 +45,7 @@ def _run(args: argparse.Namespace) -> int:
         if not path.is_file():
             raise ConfigError(f"twin: --real {d}: no segments.parquet there (give an ingested deployment directory)")
         real[Path(d).name] = read_table(path)
-    from typing import get_args
-
-    from pipeline.types import AimMethod
-
-    methods = [m.strip() for m in args.methods.split(",") if m.strip()]
-    bad = sorted(set(methods) - set(get_args(AimMethod)))
-    if bad or not methods:
-        raise ConfigError(f"twin: --methods {args.methods!r}: use some of {get_args(AimMethod)}")
+    methods = None if args.methods is None else [m.strip() for m in args.methods.split(",") if m.strip()]
     res = twin(sc, args.model_error, args.out, sc.seed if args.seed is None else args.seed, n_seeds=args.seeds,
                real=real, methods=methods)
     cols = ["model_error_mps", "aim_method", "n_segments", "n_seeds", "median_m", "median_ci_low_m",

@@ -151,7 +151,9 @@ def _coverage_status(reader: GriddedReader, seg: pd.DataFrame) -> list[dict]:
     return out
 
 
-def _index_box(reader: GriddedReader, lat, lon, margin_deg: float) -> tuple[int, int, int, int]:
+def index_box(reader: GriddedReader, lat, lon, margin_deg: float) -> tuple[int, int, int, int]:
+    """Grid indices (j0, j1, i0, i1; inclusive, rho points) of the cells within ``margin_deg``
+    of the points (``lat``, ``lon``: deg arrays), padded by a few cells."""
     g = reader.grid
     lon_c = lon.min() + 0.5 * (lon.max() - lon.min())  # compared wrapped: any longitude convention
     inbox = ((g.lat >= lat.min() - margin_deg) & (g.lat <= lat.max() + margin_deg)
@@ -165,7 +167,9 @@ def _index_box(reader: GriddedReader, lat, lon, margin_deg: float) -> tuple[int,
             max(ii.min() - _PAD_CELLS, 0), min(ii.max() + _PAD_CELLS, nx - 1))
 
 
-def _isel(ds: xr.Dataset, reader: GriddedReader, kind: str, box, k0: int, k1: int, max_depth_m: float):
+def subset(ds: xr.Dataset, reader: GriddedReader, kind: str, box, k0: int, k1: int, max_depth_m: float):
+    """``ds`` cut to ``box`` (:func:`index_box`; ROMS: C-grid staggering kept), snapshots
+    ``k0..k1`` and the levels down to ``max_depth_m`` (m; inf: all). Returns (subset, variables)."""
     j0, j1, i0, i1 = box
     if kind == "roms":
         sl = {"ocean_time": slice(k0, k1 + 1), "eta_rho": slice(j0, j1 + 1), "xi_rho": slice(i0, i1 + 1),
@@ -313,7 +317,7 @@ def _fetch_real(spec: OceanSourceSpec, seg: pd.DataFrame, cache_dir: Path, missi
     c0, c1 = utc_ns(covered["start_time_utc"]).min(), max(utc_ns(covered["end_time_utc"]).max(), window["until"])
     k0 = int(np.searchsorted(reader.times, c0, side="right")) - 1
     k1 = min(int(np.searchsorted(reader.times, c1, side="left")), len(reader.times) - 1)
-    box = _index_box(reader, lat, lon, spec.margin_deg + window["pad_deg"])
+    box = index_box(reader, lat, lon, spec.margin_deg + window["pad_deg"])
     # a segment of unknown dive depth may have gone to the bottom: then every level is kept
     max_depth = float(covered["max_depth_m"].max()) if covered["max_depth_m"].notna().all() else np.inf
     kind = spec.kind if spec.kind else reader.attrs["kind"]
@@ -325,7 +329,7 @@ def _fetch_real(spec: OceanSourceSpec, seg: pd.DataFrame, cache_dir: Path, missi
         return path, False, status, paths
 
     try:
-        sub, _ = _isel(ds, reader, kind, box, k0, k1, max_depth)
+        sub, _ = subset(ds, reader, kind, box, k0, k1, max_depth)
         sub.load()
     finally:
         ds.close()

@@ -1,8 +1,10 @@
 """The simulator's oceans: the model (an analytic field of :mod:`pipeline.ocean.zoo`, shipped as
-native ROMS files) and the truth the virtual gliders fly through (model + model-error field)."""
+native ROMS files) and the truth the virtual gliders fly through (model + model-error field, the
+model later, or, for ``kind = "smoothed"``, a real ROMS file whose low-pass is the model)."""
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from dataclasses import fields as dc_fields
 from pathlib import Path
@@ -13,13 +15,17 @@ from pipeline.errors import ConfigError
 from pipeline.ocean import zoo
 from pipeline.ocean.base import AnalyticField
 from pipeline.ocean.generator import write_roms
+from pipeline.sim.realfield import RomsCycle
 from pipeline.sim.scenario import Scenario
 
 #: scenario ``[ocean] field`` names -> zoo classes
 FIELDS: dict[str, type[AnalyticField]] = {
     "coastal": zoo.CoastalField, "uniform": zoo.UniformCurrent, "sheared": zoo.ShearedCurrent,
-    "eddy": zoo.RotatingEddy, "tidal": zoo.TidalEllipse,
+    "eddy": zoo.RotatingEddy, "tidal": zoo.TidalEllipse, "roms": RomsCycle,
 }
+#: field parameters a scenario does not set (the smoothed model's are derived from [model_error])
+_NOT_OPTIONS = {"name", "epoch", "synthetic", "attrs", "fields", "smooth_km", "bias_mps", "lat_range_deg",
+                "lon_range_deg"}
 #: the model-error field differs from the model's own seed by this offset
 _ERROR_SEED_OFFSET = 7919
 
@@ -36,7 +42,7 @@ def model_field(scenario: Scenario) -> AnalyticField:
     if cls is None:
         raise ConfigError(f"{where}: unknown field {scenario.ocean.field!r}; use one of {sorted(FIELDS)}")
     opts = dict(scenario.ocean.options)
-    allowed = {f.name for f in dc_fields(cls)} - {"name", "epoch", "synthetic", "attrs", "fields"}
+    allowed = {f.name for f in dc_fields(cls)} - _NOT_OPTIONS
     extra = set(opts) - allowed
     if extra:
         raise ConfigError(f"{where}: options {sorted(extra)} are not parameters of {cls.__name__}; "
@@ -52,10 +58,15 @@ def model_field(scenario: Scenario) -> AnalyticField:
             opts[key] = tuple(float(x) for x in opts[key])
     if "seed" in allowed:
         opts.setdefault("seed", scenario.seed)
+    if cls is RomsCycle:  # a real file is cut to the region
+        opts.update(lat_range_deg=scenario.lat_range_deg, lon_range_deg=scenario.lon_range_deg)
     try:
-        return cls(name=f"{scenario.name}-model", epoch=_epoch(scenario), **opts)
+        base = cls(name=f"{scenario.name}-model", epoch=_epoch(scenario), **opts)
     except TypeError as exc:
         raise ConfigError(f"{where}: bad options for {cls.__name__}: {exc}") from None
+    if scenario.model_error.kind == "smoothed" and scenario.model_error.rms_mps > 0:
+        return _smoothed(scenario, base)
+    return base
 
 
 def error_field(scenario: Scenario) -> AnalyticField:
@@ -86,17 +97,41 @@ class LaggedField(AnalyticField):
 _LAGS_S = np.arange(0.0, 30 * 86400.0 + 1, 3 * 3600.0)
 
 
-def measured_error_mps(scenario: Scenario, truth: AnalyticField, model: AnalyticField) -> float:
-    """RMS per component of truth - model, measured on a 12 x 12 grid of the scenario's region,
-    at 0, 1/2 and all of the gliders' dive depth, every 6 h over the first 8 days of its missions."""
+def _differences(scenario: Scenario, truth: AnalyticField, model: AnalyticField) -> tuple[np.ndarray, np.ndarray]:
+    """truth - model (east, north; m/s) on the grid of :func:`measured_error_mps` (NaN: land)."""
     lat = np.linspace(*scenario.lat_range_deg, 12)
     lon = np.linspace(*scenario.lon_range_deg, 12)
     depth = max(m for g in scenario.gliders for m in [g.settings.max_depth_m])
     times = _epoch(scenario) + (np.arange(32) * 6 * 3600 * 10**9).astype("timedelta64[ns]")
     t, la, lo, z = np.meshgrid(times, lat, lon, [0.0, 0.5 * depth, depth], indexing="ij")
     a, b = truth.sample(t, la, lo, z), model.sample(t, la, lo, z)
-    du, dv = a.u_east_mps - b.u_east_mps, a.v_north_mps - b.v_north_mps
+    return a.u_east_mps - b.u_east_mps, a.v_north_mps - b.v_north_mps
+
+
+def measured_error_mps(scenario: Scenario, truth: AnalyticField, model: AnalyticField) -> float:
+    """RMS per component of truth - model, measured on a 12 x 12 grid of the scenario's region,
+    at 0, 1/2 and all of the gliders' dive depth, every 6 h over the first 8 days of its missions
+    (water points only)."""
+    du, dv = _differences(scenario, truth, model)
     return float(np.sqrt(0.5 * np.nanmean(du**2 + dv**2)))
+
+
+def _smoothed(scenario: Scenario, truth: RomsCycle) -> RomsCycle:
+    """The model of a ``smoothed`` truth: ``truth`` low-passed over ``[model_error]
+    length_scale_km`` plus the constant bias b (both components) whose measured error reaches
+    ``rms_mps``: with d = truth - low-pass, RMS^2 = s - b m + b^2 (s = RMS^2 of d, m = mean of
+    d_east + d_north), the larger root; levels below the smallest reachable RMS are refused."""
+    e = scenario.model_error
+    smooth = dataclasses.replace(truth, smooth_km=e.length_scale_km)
+    du, dv = _differences(scenario, truth, smooth)
+    s = 0.5 * np.nanmean(du**2 + dv**2)
+    m = np.nanmean(du) + np.nanmean(dv)
+    disc = m**2 - 4.0 * (s - e.rms_mps**2)
+    if disc < 0:
+        raise ConfigError(f"{scenario.source} [model_error]: the {e.length_scale_km:g} km low-pass of the truth differs "
+                          f"from it by {np.sqrt(s):.3f} m/s RMS (at least {np.sqrt(s - m**2 / 4):.3f} m/s with a bias); "
+                          f"{e.rms_mps} m/s cannot be reached: ask for a larger level or a shorter length_scale_km")
+    return dataclasses.replace(smooth, bias_mps=float(0.5 * (m + np.sqrt(disc))))
 
 
 def _lagged(scenario: Scenario, model: AnalyticField) -> AnalyticField:
@@ -119,11 +154,14 @@ def _lagged(scenario: Scenario, model: AnalyticField) -> AnalyticField:
 
 
 def truth_field(scenario: Scenario, model: AnalyticField | None = None) -> AnalyticField:
-    """Truth = model + model error (``added``) or the model's circulation later (``lagged``);
-    the model itself when the error RMS is 0."""
+    """Truth = model + model error (``added``), the model's circulation later (``lagged``) or
+    the real ROMS file the model is a low-pass of (``smoothed``); the model itself when the
+    error RMS is 0."""
     model = model_field(scenario) if model is None else model
     if scenario.model_error.rms_mps == 0:
         return model
+    if scenario.model_error.kind == "smoothed":
+        return dataclasses.replace(model, name=f"{scenario.name}-truth", smooth_km=0.0, bias_mps=0.0)
     if scenario.model_error.kind == "lagged":
         return _lagged(scenario, model)
     return zoo.SumField(name=f"{scenario.name}-truth", epoch=model.epoch, fields=(model, error_field(scenario)))

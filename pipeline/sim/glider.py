@@ -117,9 +117,16 @@ def fly_missions(runs: list[Run], truth: OceanReader, model: OceanReader, seed: 
     """
     slocum = np.array([r.settings.flight_model == "slocum" for r in runs])
     if slocum.any():
+        from pipeline.sim.forecast import FORECAST_AIMS, fly_in_waves
         from pipeline.sim.slocum import fly_slocum  # it uses this module's surface helpers
 
-        parts = [fly_slocum([r for r, s in zip(runs, slocum) if s], truth, model, seed, model_error_mps)]
+        plain = [r for r, s in zip(runs, slocum) if s and r.aim not in FORECAST_AIMS]
+        causal = [r for r, s in zip(runs, slocum) if s and r.aim in FORECAST_AIMS]
+        parts = [fly_slocum(plain, truth, model, seed, model_error_mps)] if plain else []
+        if causal:  # forecasts from earlier dives: the missions flown in chronological waves
+            parts.append(fly_in_waves(causal, lambda wave, history: fly_slocum(
+                wave, truth, model, seed, model_error_mps, history,
+                stream=(0xFC, wave[0].glider_index, wave[0].mission_index))))
         if not slocum.all():
             parts.append(fly_missions([r for r, s in zip(runs, slocum) if not s], truth, model, seed, noise,
                                       model_error_mps=model_error_mps))

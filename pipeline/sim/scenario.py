@@ -146,7 +146,10 @@ class ModelErrorSpec:
     n_modes: int = 64
     #: "added": truth = model + the correlated random current above; "lagged": truth = the model's
     #: own circulation ``lag`` later (eddies drifted on, tide in another phase), the lag chosen as
-    #: the shortest whose measured RMS of truth - model reaches rms_mps (pipeline.sim.fields)
+    #: the shortest whose measured RMS of truth - model reaches rms_mps (pipeline.sim.fields);
+    #: "smoothed": truth = the real ROMS file of [ocean] field "roms", model = its low-pass over
+    #: length_scale_km plus the constant bias whose measured error reaches rms_mps
+    #: (pipeline.sim.realfield)
     kind: ModelErrorKind = "added"
 
 
@@ -283,6 +286,9 @@ def parse_scenario(data: dict, source: str = "<dict>") -> Scenario:
         raise ConfigError(f"{where} [model_error]: rms_mps >= 0, positive scales and n_modes >= 1 needed, got {err!r}")
     if err.kind not in get_args(ModelErrorKind):
         raise ConfigError(f"{where} [model_error]: kind must be one of {get_args(ModelErrorKind)}, got {err.kind!r}")
+    if err.kind == "smoothed" and ocean.field != "roms":
+        raise ConfigError(f"{where} [model_error]: kind 'smoothed' low-passes a real ROMS truth; set [ocean] field = "
+                          f"'roms' (and options.path), not {ocean.field!r}")
     defaults = _settings(_take(d, "glider", dict, where, {}), GliderSettings(), f"{where} [glider]")
     gliders = []
     for gi, g in enumerate(_take(d, "gliders", list, where)):

@@ -12,10 +12,13 @@ All missions of a batch advance together, vectorised over gliders; dives are ste
 3. it dives at the end of ``surface_time_s`` with ``m_avg_speed`` = the mean dead-reckoned
    speed of the dive before (``speed_mps`` at the mission start). Under water the heading
    controller (:func:`pipeline.glider.steering.commanded_heading_deg`) recomputes ``c_heading``
-   every step from the dead-reckoned position for the goal (W; for the ``ocean``, ``persistence``
-   and ``oracle`` methods their aim point A, correction off: the model's, the exact
-   constant-current aim with the current in force, with the true depth-mean current at the
-   dive). The glider holds the *measured* heading at
+   every step from the dead-reckoned position for the goal (W; for the other methods their aim
+   point A, correction off: the model's (``ocean``), the model's plus the recent bias
+   (``hybrid``), the exact constant-current aim with the current in force (``persistence``), with
+   the causal tidal fit or fleet analysis of the dives known before this one (``tidal``,
+   ``fleet``: :mod:`pipeline.sim.forecast`, the replay's own functions), with the true
+   depth-mean current at the dive (``oracle``); where a method has no aim yet, W with the
+   correction on, as the firmware). The glider holds the *measured* heading at
    ``c_heading``: the true heading differs by the compass bias and its heading-dependent
    deviation (fixed per glider) and the white heading noise (``heading_noise_deg``, the paper's
    1 deg RMS); the autopilot holds it only up to a control error, an AR(1) process of RMS
@@ -38,6 +41,7 @@ All missions of a batch advance together, vectorised over gliders; dives are ste
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 
 from pipeline import geo
 from pipeline.config import ReplayParams
@@ -47,6 +51,7 @@ from pipeline.glider.solver import constant_current_aim, solve_aim
 from pipeline.glider.steering import commanded_heading_deg
 from pipeline.ocean.base import OceanReader
 from pipeline.sim import hydro
+from pipeline.sim.forecast import FORECAST_AIMS, forecast_currents, known_rows, segments
 from pipeline.sim.noise import WAYPOINT_DECIMALS, gps_fix, quantize_deg
 
 #: the yo turns at the top here (m; the .mi's c_target_depth)
@@ -193,11 +198,13 @@ def fly_dives(st: _Dive, t0_ns, lat0, lon0, goal_x, goal_y, vcx, vcy, avg_speed,
     return (*geo.offset(lat0, lon0, tx, ty), t)
 
 
-def _constant_current_of(act, runs, vx, vy, l_true, t_dive, truth: OceanReader, max_depth_m):
+def _constant_current_of(act, runs, vx, vy, fx, fy, l_true, t_dive, truth: OceanReader, max_depth_m):
     """The constant current each glider of ``act`` aims with: the current in force
-    (persistence, anything else) or the truth's mean over 0..max_depth at the true dive
-    position and time (oracle)."""
+    (persistence, anything else), the forecast (fx, fy) (tidal, fleet) or the truth's mean over
+    0..max_depth at the true dive position and time (oracle)."""
     cx, cy = np.array(vx, float), np.array(vy, float)
+    fc = np.array([runs[j].aim in ("tidal", "fleet") for j in act], bool)
+    cx[fc], cy[fc] = fx[fc], fy[fc]
     orc = np.array([runs[j].aim == "oracle" for j in act])
     if orc.any():
         z = np.linspace(0.0, 1.0, 7)[None, :] * max_depth_m[orc][:, None]
@@ -206,8 +213,29 @@ def _constant_current_of(act, runs, vx, vy, l_true, t_dive, truth: OceanReader, 
     return cx, cy
 
 
-def fly_slocum(runs, truth: OceanReader, model: OceanReader, seed: int, model_error_mps: float):
-    """Fly ``runs`` with the truth glider; rows as :func:`pipeline.sim.glider.fly_missions`."""
+def _forecasts(act, runs, current, rows, history, model, max_depth_m):
+    """Per glider of ``act`` the forecast of its tidal / fleet / hybrid method (NaN otherwise,
+    and where it has none yet) from the segments its method's fleet has flown so far."""
+    aims = np.array([runs[j].aim for j in act], object)
+    fx, fy = np.full(act.size, np.nan), np.full(act.size, np.nan)
+    if not np.isin(aims, FORECAST_AIMS).any():
+        return fx, fy
+    seg = segments(known_rows(runs, rows + [current], history))
+    key = pd.MultiIndex.from_frame(seg[["aim_method", "mission", "segment_id"]])
+    for aim in sorted(set(aims) & set(FORECAST_AIMS)):
+        sel = np.flatnonzero(aims == aim)
+        at = key.get_indexer(pd.MultiIndex.from_arrays([aims[sel], [runs[j].mission_id for j in act[sel]],
+                                                        np.full(sel.size, current["surfacing_id"][0])]))
+        pool = seg[seg["aim_method"] == aim]
+        fx[sel], fy[sel] = forecast_currents(aim, pool, seg.iloc[at].reset_index(drop=True), model, max_depth_m[sel])
+    return fx, fy
+
+
+def fly_slocum(runs, truth: OceanReader, model: OceanReader, seed: int, model_error_mps: float,
+               history: pd.DataFrame | None = None, stream: tuple[int, ...] = ()):
+    """Fly ``runs`` with the truth glider; rows as :func:`pipeline.sim.glider.fly_missions`.
+    ``history``: TRUTH rows flown before (earlier waves of :func:`pipeline.sim.forecast.fly_in_waves`)
+    that the forecasts may use; ``stream``: extra integers of the random stream's key."""
     from pipeline.sim.glider import _col, _drift, _ms, _table  # the shared surface helpers
 
     n = len(runs)
@@ -221,14 +249,14 @@ def fly_slocum(runs, truth: OceanReader, model: OceanReader, seed: int, model_er
         raise ConfigError("simulator: gliders flown together must share pump_cc")
     hp = hydro.HydroParams(pump_m3=hp_pump)
     dt = float(min(r.settings.time_step_s for r in runs))
-    rng = np.random.default_rng([seed, 0x51, n])
+    rng = np.random.default_rng([seed, 0x51, n, *stream])
     coef = compass(seed, np.array([r.glider_index for r in runs]), s["compass_bias_sd_deg"] * s["dr_noise_scale"],
                    s["compass_deviation_deg"] * s["dr_noise_scale"])
     names = [r.mission_id for r in runs]
     n_surf = np.array([r.spec.n_segments + 1 for r in runs])
     wpts = [np.array(r.spec.waypoints_deg) for r in runs]
     wpts = [np.stack([quantize_deg(w[:, 0], WAYPOINT_DECIMALS), quantize_deg(w[:, 1], WAYPOINT_DECIMALS)], 1) for w in wpts]
-    ocean_aim = np.array([r.aim == "ocean" for r in runs])
+    ocean_aim = np.array([r.aim in ("ocean", "hybrid") for r in runs])
     corr_setting = np.array([r.settings.current_correction for r in runs])
 
     t_arr = np.array([r.spec.start_utc for r in runs], dtype="datetime64[ns]")
@@ -270,21 +298,27 @@ def fly_slocum(runs, truth: OceanReader, model: OceanReader, seed: int, model_er
         u_avg = avg_speed[act]
         ag_lat, ag_lon = aim_glider(l_lat, l_lon, w[:, 0], w[:, 1], vx, vy, speed_mps=u_avg, form="firmware",
                                     correction=corr)
+        current = dict(run=act, surfacing_id=np.full(m, i), fix_time_utc=t_l, fix_lat_deg=l_lat, fix_lon_deg=l_lon,
+                       wpt_lat_deg=w[:, 0], wpt_lon_deg=w[:, 1], avg_speed_mps=u_avg,
+                       first_fix_water_vx_mps=v23x, first_fix_water_vy_mps=v23y)
+        fx, fy = _forecasts(act, runs, current, rows, history, model, s["max_depth_m"][act])
         ao_lat, ao_lon = np.full(m, np.nan), np.full(m, np.nan)
         oc = ocean_aim[act]
         if oc.any():
             k = act[oc]
+            # hybrid: the model plus the bias (none yet: the model alone, as the replay)
             res = solve_aim(l_lat[oc], l_lon[oc], w[oc, 0], w[oc, 1], t_l[oc], model, speed_mps=u_avg[oc],
                             pitch_deg=s["pitch_deg"][k], max_depth_m=s["max_depth_m"][k], time_step_s=dt,
                             tolerance_m=ReplayParams().tolerance_m, max_flights=ReplayParams().max_iterations,
-                            max_dive_s=float(s["max_dive_s"][k].max()))
+                            max_dive_s=float(s["max_dive_s"][k].max()), bias_east_mps=np.nan_to_num(fx[oc]),
+                            bias_north_mps=np.nan_to_num(fy[oc]))
             ao_lat[oc], ao_lon[oc] = res.lat_deg, res.lon_deg
-        # persistence / oracle: the exact constant-current aim with the current in force / the true
-        # depth-mean current at the dive position and time
-        cx, cy = _constant_current_of(act, runs, vx, vy, l_true, t_dive0, truth, s["max_depth_m"][act])
+        # persistence / tidal / fleet / oracle: the exact constant-current aim with the current in
+        # force / the forecast / the true depth-mean current at the dive position and time
+        cx, cy = _constant_current_of(act, runs, vx, vy, fx, fy, l_true, t_dive0, truth, s["max_depth_m"][act])
         we, wn = geo.enu(l_lat, l_lon, w[:, 0], w[:, 1])
         _, t_c, ok_c = constant_current_aim(we, wn, cx, cy, u_avg)
-        const = np.array([runs[j].aim in ("persistence", "oracle") for j in act]) & ok_c
+        const = np.array([runs[j].aim in ("persistence", "tidal", "fleet", "oracle") for j in act]) & ok_c
         ac_lat, ac_lon = geo.offset(l_lat, l_lon, we - cx * np.nan_to_num(t_c), wn - cy * np.nan_to_num(t_c))
         ao_lat, ao_lon = np.where(const, ac_lat, ao_lat), np.where(const, ac_lon, ao_lon)
         use_ocean = (oc | const) & np.isfinite(ao_lat)

@@ -16,6 +16,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import get_args
 
 import numpy as np
 import pandas as pd
@@ -89,12 +90,12 @@ def _figure(summary: pd.DataFrame, path: Path, title: str) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4), constrained_layout=True)
-    styles = {"glider": ("tab:red", "on-board aiming"), "ocean": ("tab:blue", "ocean-model aiming"),
-              "persistence": ("tab:orange", "persistence (exact, current in force)"),
-              "oracle": ("tab:green", "oracle (true depth-mean current at the dive)")}
+    fig, axes = plt.subplots(1, 2, figsize=(12, 5), constrained_layout=True)
+    from pipeline import aiming
+
     for aim, g in summary.groupby("aim_method"):
-        color, label = styles[aim]
+        method = aiming.get(aim)
+        color, label = method.color, method.label
         x = g["model_error_mps"].to_numpy()
         for ax, unit in zip(axes, ("m", "m_per_km")):
             ax.plot(x, g[f"median_{unit}"], "o-", color=color, label=f"{label}, median")
@@ -108,7 +109,7 @@ def _figure(summary: pd.DataFrame, path: Path, title: str) -> Path:
     for ax in axes:
         ax.set_xlabel("model error RMS per component (m/s)")
         ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=8)
+    axes[0].legend(fontsize=6, ncol=2)
     fig.suptitle(title, fontsize=10)
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format="png", dpi=110, metadata={"Software": None})
@@ -116,9 +117,29 @@ def _figure(summary: pd.DataFrame, path: Path, title: str) -> Path:
     return path
 
 
+def flyable_methods(scenario: Scenario, methods: Sequence[str] | None = None) -> tuple[AimMethod, ...]:
+    """``methods`` checked against what the simulator flies (:data:`pipeline.types.AimMethod`);
+    None: every registered aiming method (:func:`pipeline.aiming.methods`) the scenario's
+    gliders fly, in the registry's order (``glider`` and ``ocean`` only when one of them flies
+    the kinematic truth). A method it cannot fly is refused, naming it."""
+    from pipeline import aiming
+
+    can = get_args(AimMethod)
+    names = [m.name for m in aiming.methods()] if methods is None else list(methods)
+    if methods is None:
+        kinematic = any(g.settings.flight_model == "kinematic" for g in scenario.gliders)
+        return tuple(m for m in names if m in (("glider", "ocean") if kinematic else can))
+    bad = [m for m in names if m not in can]
+    if bad or not names:
+        registered = [m.name for m in aiming.methods()]
+        raise ConfigError(f"twin: the simulator cannot fly aiming method(s) {bad or names!r}: it flies {list(can)} "
+                          f"(registered: {registered}); choose among those it flies")
+    return tuple(dict.fromkeys(names))
+
+
 def twin(scenario: Scenario, model_errors_mps: Sequence[float], out_dir: Path, seed: int,
          *, noise: UkfNoise = UkfNoise(), n_seeds: int = 1, real: dict[str, pd.DataFrame] | None = None,
-         methods: Sequence[AimMethod] = ("glider", "ocean")) -> TwinResult:
+         methods: Sequence[AimMethod] | None = ("glider", "ocean")) -> TwinResult:
     """Run the twin experiment for each model-error level.
 
     Parameters
@@ -137,9 +158,9 @@ def twin(scenario: Scenario, model_errors_mps: Sequence[float], out_dir: Path, s
         Dead-reckoning noise model (kinematic truth only).
     n_seeds : int
         Number of seeds (>= 1).
-    methods : sequence of AimMethod
-        The aiming methods flown side by side (``persistence`` and ``oracle`` need the slocum
-        truth; every value of :data:`pipeline.types.AimMethod` with it).
+    methods : sequence of AimMethod, optional
+        The aiming methods flown side by side (all but ``glider`` and ``ocean`` need the slocum
+        truth); None: every registered method the scenario's gliders fly (:func:`flyable_methods`).
     real : dict of str to DataFrame, optional
         Ingested SEGMENTS of real deployments, by name: their navigation statistics are written
         beside the twins' (``summary.md``, ``realism.csv``).
@@ -153,11 +174,12 @@ def twin(scenario: Scenario, model_errors_mps: Sequence[float], out_dir: Path, s
         raise ConfigError(f"twin: model errors must be finite and >= 0 m/s, got {list(model_errors_mps)!r}")
     if n_seeds < 1:
         raise ConfigError(f"twin: n_seeds must be >= 1, got {n_seeds!r}")
-    model = fields.model_field(scenario)
+    methods = flyable_methods(scenario, methods)
     frames = []
     measured = {}
     for e in levels:
         sc = scenario.with_model_error(e)
+        model = fields.model_field(sc)  # a smoothed truth's model depends on the level
         runs = [r for m in methods for r in runs_of(sc, m)]
         truth = fields.truth_field(sc, model)
         measured[e] = fields.measured_error_mps(sc, truth, model)
