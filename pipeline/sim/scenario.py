@@ -36,7 +36,8 @@ class GliderSettings:
     max_depth_m: float = 60.0
     #: u_use_current_correction of the .mi file
     current_correction: bool = True
-    #: "glider": on-board aiming (A = W - v_c T); "ocean": aiming with the ocean model
+    #: the aiming method it flies (pipeline.types.AimMethod): "glider" (on-board, the firmware's
+    #: steering), "ocean" (the model's aim point), or any other method of the registry (truth glider)
     aim: AimMethod = "glider"
     onboard_form: OnboardForm = "firmware"
     #: GPS fix error, 1-sigma per horizontal axis (m)

@@ -1,9 +1,10 @@
 """The two-glider twin experiment the paper planned for its next sea trial.
 
-For each model-error level the scenario's missions are flown twice from the same start, with the
-same GPS and dead-reckoning draws: once aiming the glider's way (on board, A = W - v T) and once
-aiming with the ocean model; each twin re-aims at every surfacing from its own fix. The truth is
-the model plus the scenario's correlated error field scaled to the level's RMS. The surfacing
+For each model-error level the scenario's missions are flown once per aiming method from the same
+start: aiming the glider's way (on board), with the ocean model, and with any other method of the
+registry the simulator flies (:func:`flyable_methods`); each twin re-aims at every surfacing from
+its own fix. The truth differs from the model as the scenario's ``[model_error] kind`` says, at
+the level's RMS (measured, ``measured_error_mps``). The surfacing
 error |true arrival - W| of every segment is summarised per level and method (median, mean and
 90th percentile, in m and per km of segment length |W - L|) and drawn against the model error.
 With ``n_seeds`` > 1 every level is flown once per seed (sensor, GPS and flight draws) and the
