@@ -91,7 +91,7 @@ def _figure(summary: pd.DataFrame, path: Path, title: str) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 2, figsize=(12, 5), constrained_layout=True)
+    fig, axes = plt.subplots(1, 2, figsize=(12, 7), layout="constrained")
     from pipeline import aiming
 
     for aim, g in summary.groupby("aim_method"):
@@ -101,7 +101,7 @@ def _figure(summary: pd.DataFrame, path: Path, title: str) -> Path:
         for ax, unit in zip(axes, ("m", "m_per_km")):
             ax.plot(x, g[f"median_{unit}"], "o-", color=color, label=f"{label}, median")
             if unit == "m" and g["n_seeds"].max() > 1:
-                ax.fill_between(x, g["median_ci_low_m"], g["median_ci_high_m"], color=color, alpha=0.2,
+                ax.fill_between(x, g["median_ci_low_m"], g["median_ci_high_m"], color=color, alpha=0.12,
                                 label=f"{label}, 95 % CI over seeds")
             ax.plot(x, g[f"p90_{unit}"], "s--", color=color, alpha=0.6, label=f"{label}, 90th percentile")
     axes[0].set_ylabel("surfacing error |arrival - W| (m)")
@@ -110,7 +110,8 @@ def _figure(summary: pd.DataFrame, path: Path, title: str) -> Path:
     for ax in axes:
         ax.set_xlabel("model error RMS per component (m/s)")
         ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=6, ncol=2)
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncol=3, fontsize=7)
     fig.suptitle(title, fontsize=10)
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format="png", dpi=110, metadata={"Software": None})
