@@ -189,6 +189,7 @@ def write_hindcast(scenario: Scenario, model: AnalyticField, start_utc: np.datet
     [``start_utc``, ``end_utc``] (one file per ``[ocean] file_hours``)."""
     o = scenario.ocean
     coast = getattr(model, "coast", None)
+    bathymetry = getattr(model, "bathymetry_m", None)  # a real file's own bottom
     starts = {str(times[0].astype("datetime64[h]")).replace("-", "").replace(":", ""): times
               for times in hindcast_times(start_utc, end_utc, o.time_step_h, o.file_hours)}
     label = (f"synthetic: glider-replay simulator scenario '{scenario.name}' (seed {scenario.seed}), "
@@ -197,6 +198,6 @@ def write_hindcast(scenario: Scenario, model: AnalyticField, start_utc: np.datet
     for stamp, times in sorted(starts.items()):
         paths.append(write_roms(out_dir / f"{scenario.name}_his_{stamp}.nc", model, lat_range=scenario.lat_range_deg,
                                 lon_range=scenario.lon_range_deg, times=times, n_levels=o.n_levels,
-                                angle_deg=o.angle_deg, resolution_m=o.grid_step_km * 1e3, coast=coast,
+                                angle_deg=o.angle_deg, resolution_m=o.grid_step_km * 1e3, coast=coast, bathymetry=bathymetry,
                                 synthetic=label))
     return paths

@@ -118,6 +118,16 @@ class RomsCycle(AnalyticField):
         return Coverage(np.datetime64("1900-01-01", "ns"), np.datetime64("2200-01-01", "ns"), c.lat_min_deg,
                         c.lat_max_deg, c.lon_min_deg, c.lon_max_deg, c.max_depth_m)
 
+    def bathymetry_m(self, lat, lon) -> np.ndarray:
+        """The file's bottom depth ``h`` (m) at the points (bilinear in the cell; NaN outside the
+        box): the model hindcast's bathymetry (:func:`pipeline.sim.fields.write_hindcast`)."""
+        lat, lon = np.broadcast_arrays(np.asarray(lat, float), np.asarray(lon, float))
+        h = self._reader.vertical.h_m
+        j, i, fy, fx, inside = self._reader.grid.locate(lat, lon)
+        j, i = np.clip(j, 0, h.shape[0] - 2), np.clip(i, 0, h.shape[1] - 2)
+        out = ((1 - fy) * ((1 - fx) * h[j, i] + fx * h[j, i + 1]) + fy * ((1 - fx) * h[j + 1, i] + fx * h[j + 1, i + 1]))
+        return np.where(inside, out, np.nan).reshape(lat.shape)
+
     def _file_times(self, times: np.ndarray) -> np.ndarray:
         t_s = (times - self.epoch).astype("timedelta64[ns]").astype(np.int64) / 1e9
         w = 0.5 * (1.0 - np.cos(2.0 * np.pi * t_s / (self.cycle_h * 3600.0)))

@@ -70,3 +70,15 @@ def test_twin_on_the_real_field_reports_the_measured_error(txla, tmp_path):
     # the biased model costs the ocean-aiming glider, not the on-board one's own estimate
     assert s.loc[(0.05, "ocean"), "median_m"] > s.loc[(0.0, "ocean"), "median_m"]
     assert "| 0.050 | 0.050 | ocean |" in (tmp_path / "txla" / "twin" / "summary.md").read_text()
+
+
+def test_the_model_hindcast_has_the_files_own_bottom(txla):
+    import xarray as xr
+
+    model = fields.model_field(txla)
+    with xr.open_dataset(resolve("roms/txla_full_grid.nc")) as ds:
+        lat, lon, h = ds.lat_rho.values, ds.lon_rho.values, ds.h.values
+    inside = np.flatnonzero(((lat > 27.9) & (lat < 28.0) & (lon > -92.7) & (lon < -92.6)).ravel())[::7][:5]
+    got = model.bathymetry_m(lat.ravel()[inside], lon.ravel()[inside])
+    np.testing.assert_allclose(got, h.ravel()[inside], rtol=1e-6)
+    assert np.isnan(model.bathymetry_m(np.array([30.0]), np.array([-92.6]))).all()  # outside the cut box
