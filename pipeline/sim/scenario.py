@@ -38,7 +38,8 @@ class GliderSettings:
     max_depth_m: float = PAPER_MAX_DEPTH_M
     #: u_use_current_correction of the .mi file
     current_correction: bool = True
-    #: "glider": on-board aiming (A = W - v_c T); "ocean": aiming with the ocean model
+    #: the aiming method it flies (pipeline.types.AimMethod): "glider" (on-board, the firmware's
+    #: steering), "ocean" (the model's aim point), or any other method of the registry (truth glider)
     aim: AimMethod = "glider"
     onboard_form: OnboardForm = "firmware"
     #: GPS fix error, 1-sigma per horizontal axis (m)
@@ -148,7 +149,10 @@ class ModelErrorSpec:
     n_modes: int = 64
     #: "added": truth = model + the correlated random current above; "lagged": truth = the model's
     #: own circulation ``lag`` later (eddies drifted on, tide in another phase), the lag chosen as
-    #: the shortest whose measured RMS of truth - model reaches rms_mps (pipeline.sim.fields)
+    #: the shortest whose measured RMS of truth - model reaches rms_mps (pipeline.sim.fields);
+    #: "smoothed": truth = the real ROMS file of [ocean] field "roms", model = its low-pass over
+    #: length_scale_km plus the constant bias whose measured error reaches rms_mps
+    #: (pipeline.sim.realfield)
     kind: ModelErrorKind = "added"
 
 
@@ -272,6 +276,9 @@ def parse_scenario(data: dict, source: str = "<dict>") -> Scenario:
         raise ConfigError(f"{where} [model_error]: rms_mps >= 0, positive scales and n_modes >= 1 needed, got {err!r}")
     if err.kind not in get_args(ModelErrorKind):
         raise ConfigError(f"{where} [model_error]: kind must be one of {get_args(ModelErrorKind)}, got {err.kind!r}")
+    if err.kind == "smoothed" and ocean.field != "roms":
+        raise ConfigError(f"{where} [model_error]: kind 'smoothed' low-passes a real ROMS truth; set [ocean] field = "
+                          f"'roms' (and options.path), not {ocean.field!r}")
     defaults = _settings(take(d, "glider", dict, where, {}), GliderSettings(), f"{where} [glider]")
     gliders = []
     for gi, g in enumerate(take(d, "gliders", list, where)):

@@ -1,9 +1,10 @@
 """The two-glider twin experiment the paper planned for its next sea trial.
 
-For each model-error level the scenario's missions are flown twice from the same start, with the
-same GPS and dead-reckoning draws: once aiming the glider's way (on board, A = W - v T) and once
-aiming with the ocean model; each twin re-aims at every surfacing from its own fix. The truth is
-the model plus the scenario's correlated error field scaled to the level's RMS. The surfacing
+For each model-error level the scenario's missions are flown once per aiming method from the same
+start: aiming the glider's way (on board), with the ocean model, and with any other method of the
+registry the simulator flies (:func:`flyable_methods`); each twin re-aims at every surfacing from
+its own fix. The truth differs from the model as the scenario's ``[model_error] kind`` says, at
+the level's RMS (measured, ``measured_error_mps``). The surfacing
 error |true arrival - W| of every segment is summarised per level and method (median, mean and
 90th percentile, in m and per km of segment length |W - L|) and drawn against the model error.
 With ``n_seeds`` > 1 every level is flown once per seed (sensor, GPS and flight draws) and the
@@ -16,6 +17,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import get_args
 
 import numpy as np
 import pandas as pd
@@ -89,17 +91,17 @@ def _figure(summary: pd.DataFrame, path: Path, title: str) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4), constrained_layout=True)
-    styles = {"glider": ("tab:red", "on-board aiming"), "ocean": ("tab:blue", "ocean-model aiming"),
-              "persistence": ("tab:orange", "persistence (exact, current in force)"),
-              "oracle": ("tab:green", "oracle (true depth-mean current at the dive)")}
+    fig, axes = plt.subplots(1, 2, figsize=(12, 7), layout="constrained")
+    from pipeline import aiming
+
     for aim, g in summary.groupby("aim_method"):
-        color, label = styles[aim]
+        method = aiming.get(aim)
+        color, label = method.color, method.label
         x = g["model_error_mps"].to_numpy()
         for ax, unit in zip(axes, ("m", "m_per_km")):
             ax.plot(x, g[f"median_{unit}"], "o-", color=color, label=f"{label}, median")
             if unit == "m" and g["n_seeds"].max() > 1:
-                ax.fill_between(x, g["median_ci_low_m"], g["median_ci_high_m"], color=color, alpha=0.2,
+                ax.fill_between(x, g["median_ci_low_m"], g["median_ci_high_m"], color=color, alpha=0.12,
                                 label=f"{label}, 95 % CI over seeds")
             ax.plot(x, g[f"p90_{unit}"], "s--", color=color, alpha=0.6, label=f"{label}, 90th percentile")
     axes[0].set_ylabel("surfacing error |arrival - W| (m)")
@@ -108,7 +110,8 @@ def _figure(summary: pd.DataFrame, path: Path, title: str) -> Path:
     for ax in axes:
         ax.set_xlabel("model error RMS per component (m/s)")
         ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=8)
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncol=3, fontsize=7)
     fig.suptitle(title, fontsize=10)
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format="png", dpi=110, metadata={"Software": None})
@@ -116,9 +119,29 @@ def _figure(summary: pd.DataFrame, path: Path, title: str) -> Path:
     return path
 
 
+def flyable_methods(scenario: Scenario, methods: Sequence[str] | None = None) -> tuple[AimMethod, ...]:
+    """``methods`` checked against what the simulator flies (:data:`pipeline.types.AimMethod`);
+    None: every registered aiming method (:func:`pipeline.aiming.methods`) the scenario's
+    gliders fly, in the registry's order (``glider`` and ``ocean`` only when one of them flies
+    the kinematic truth). A method it cannot fly is refused, naming it."""
+    from pipeline import aiming
+
+    can = get_args(AimMethod)
+    names = [m.name for m in aiming.methods()] if methods is None else list(methods)
+    if methods is None:
+        kinematic = any(g.settings.flight_model == "kinematic" for g in scenario.gliders)
+        return tuple(m for m in names if m in (("glider", "ocean") if kinematic else can))
+    bad = [m for m in names if m not in can]
+    if bad or not names:
+        registered = [m.name for m in aiming.methods()]
+        raise ConfigError(f"twin: the simulator cannot fly aiming method(s) {bad or names!r}: it flies {list(can)} "
+                          f"(registered: {registered}); choose among those it flies")
+    return tuple(dict.fromkeys(names))
+
+
 def twin(scenario: Scenario, model_errors_mps: Sequence[float], out_dir: Path, seed: int,
          *, noise: UkfNoise = UkfNoise(), n_seeds: int = 1, real: dict[str, pd.DataFrame] | None = None,
-         methods: Sequence[AimMethod] = ("glider", "ocean")) -> TwinResult:
+         methods: Sequence[AimMethod] | None = ("glider", "ocean")) -> TwinResult:
     """Run the twin experiment for each model-error level.
 
     Parameters
@@ -137,9 +160,9 @@ def twin(scenario: Scenario, model_errors_mps: Sequence[float], out_dir: Path, s
         Dead-reckoning noise model (kinematic truth only).
     n_seeds : int
         Number of seeds (>= 1).
-    methods : sequence of AimMethod
-        The aiming methods flown side by side (``persistence`` and ``oracle`` need the slocum
-        truth; every value of :data:`pipeline.types.AimMethod` with it).
+    methods : sequence of AimMethod, optional
+        The aiming methods flown side by side (all but ``glider`` and ``ocean`` need the slocum
+        truth); None: every registered method the scenario's gliders fly (:func:`flyable_methods`).
     real : dict of str to DataFrame, optional
         Ingested SEGMENTS of real deployments, by name: their navigation statistics are written
         beside the twins' (``summary.md``, ``realism.csv``).
@@ -153,11 +176,12 @@ def twin(scenario: Scenario, model_errors_mps: Sequence[float], out_dir: Path, s
         raise ConfigError(f"twin: model errors must be finite and >= 0 m/s, got {list(model_errors_mps)!r}")
     if n_seeds < 1:
         raise ConfigError(f"twin: n_seeds must be >= 1, got {n_seeds!r}")
-    model = fields.model_field(scenario)
+    methods = flyable_methods(scenario, methods)
     frames = []
     measured = {}
     for e in levels:
         sc = scenario.with_model_error(e)
+        model = fields.model_field(sc)  # a smoothed truth's model depends on the level
         runs = [r for m in methods for r in runs_of(sc, m)]
         truth = fields.truth_field(sc, model)
         measured[e] = fields.measured_error_mps(sc, truth, model)
