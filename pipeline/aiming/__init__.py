@@ -1,7 +1,7 @@
 """Aiming methods behind one interface, found through one registry (``docs/aiming.md``).
 
 A method is one module of this package defining ``METHOD = AimingMethod(...)``
-(:class:`pipeline.aiming.base.AimingMethod`); its name in :data:`BUILTIN` is its registration
+(:class:`pipeline.aiming.base.AimingMethod`); its name in :data:`BUILTIN` (``pipeline.types.AimMethod``) is its registration
 (code elsewhere may call :func:`register`). Replay aims every segment with every registered
 method and writes one AIMS row per segment and method; reports and replays iterate over them.
 """
@@ -9,11 +9,13 @@ method and writes one AIMS row per segment and method; reports and replays itera
 from __future__ import annotations
 
 import importlib
+from typing import get_args
 
 from pipeline.aiming.base import Aim, AimContext, AimingMethod
+from pipeline.types import AimMethod
 
-#: the built-in methods, in reporting order: the paper's two first
-BUILTIN = ("glider", "ocean", "persistence", "tidal", "fleet", "hybrid", "oracle")
+#: the built-in methods (``pipeline.types.AimMethod``), in reporting order: the paper's two first
+BUILTIN: tuple[str, ...] = get_args(AimMethod)
 _REGISTRY: dict[str, AimingMethod] = {}
 
 

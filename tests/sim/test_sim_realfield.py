@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from pipeline.errors import ConfigError
-from pipeline.ocean.source import open_reader
+from pipeline.ocean.open import open_reader
 from pipeline.sim import fields, load_scenario, twin
 from pipeline.sim.realfield import M2_H, resolve
 
