@@ -29,6 +29,11 @@ from pipeline.ocean.vertical import z_levels, z_of
 CACHE_BYTES = 512 * 2**20
 #: points interpolated per vectorised pass (their temporaries take about 0.5 kB a point)
 SAMPLE_CHUNK = 65_536
+#: a source whose snapshots all fit in this (bytes; a fetched subset of a mission, typically
+#: 1-80 MB) is read in one go at its first sample and kept stacked: the flights sample it
+#: hundreds of times per mission, and reading and stacking the snapshots each time cost more than
+#: the interpolation
+WHOLE_BYTES = 256 * 2**20
 
 
 @dataclass
@@ -87,6 +92,19 @@ class GriddedReader:
     def __post_init__(self) -> None:
         self.times = np.asarray(self.times, "datetime64[ns]")
         self._cache: OrderedDict[int, Snapshot] = OrderedDict()
+        self._whole: tuple[np.ndarray, np.ndarray, np.ndarray] | None | bool = None
+
+    def _stacked_all(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """Every snapshot stacked (east, north, zeta with a leading time axis), read once, when
+        they fit in :data:`WHOLE_BYTES`; None otherwise (then they are read through the cache)."""
+        if self._whole is None:
+            first = self.snapshot(0)
+            size = sum(a.nbytes for a in (first.u_east, first.v_north, first.zeta))
+            self._whole = False
+            if self.times.size * size <= WHOLE_BYTES:
+                snaps = self.load(0, self.times.size)
+                self._whole = tuple(np.stack([getattr(sn, a) for sn in snaps]) for a in ("u_east", "v_north", "zeta"))
+        return self._whole or None
 
     def snapshot(self, k: int) -> Snapshot:
         """The snapshot at ``times[k]`` (cached, least recently used dropped)."""
@@ -172,31 +190,43 @@ class GriddedReader:
         v = np.full(t.size, np.nan)
         ok = reason == OK
         needed = np.unique(k[ok])
-        if needed.size:
-            snap = self.snapshot(int(needed[0]))
-            size = sum(a.nbytes for a in (snap.u_east, snap.v_north, snap.zeta))
-            per_group = max(1, CACHE_BYTES // size // 2 - 1)  # intervals whose snapshots fit in memory
-            for group in np.array_split(needed, -(-needed.size // per_group)):
-                sel = np.flatnonzero(ok & (k >= group[0]) & (k <= group[-1]))
-                ks = np.union1d(group, group + 1) if tk.size > 1 else group
-                self._prefetch(ks)
-                snaps = [self.snapshot(int(q)) for q in ks]
-                stacked = tuple(np.stack([getattr(sn, a) for sn in snaps]) for a in ("u_east", "v_north", "zeta"))
-                for c in range(0, sel.size, SAMPLE_CHUNK):
-                    part = sel[c:c + SAMPLE_CHUNK]
-                    args = (j[part], i[part], fy[part], fx[part], depth[part])
-                    u0, v0, why0 = self._at(stacked, np.searchsorted(ks, k[part]), *args)
-                    if tk.size > 1:
-                        u1, v1, why1 = self._at(stacked, np.searchsorted(ks, k[part] + 1), *args)
-                        ww = w[part]
-                        u0, v0, why0 = u0 + ww * (u1 - u0), v0 + ww * (v1 - v0), np.maximum(why0, why1)
-                    u[part], v[part] = u0, v0
-                    reason[part] = why0
+        for ks, stacked, sel in self._groups(needed, ok, k):
+            for c in range(0, sel.size, SAMPLE_CHUNK):
+                part = sel[c:c + SAMPLE_CHUNK]
+                args = (j[part], i[part], fy[part], fx[part], depth[part])
+                u0, v0, why0 = self._at(stacked, np.searchsorted(ks, k[part]), *args)
+                if tk.size > 1:
+                    u1, v1, why1 = self._at(stacked, np.searchsorted(ks, k[part] + 1), *args)
+                    ww = w[part]
+                    u0, v0, why0 = u0 + ww * (u1 - u0), v0 + ww * (v1 - v0), np.maximum(why0, why1)
+                u[part], v[part] = u0, v0
+                reason[part] = why0
         bad = ~(np.isfinite(u) & np.isfinite(v))
         reason[(reason == OK) & bad] = BELOW_BOTTOM if isinstance(self.vertical, Levels) else LAND
         u[reason != OK] = np.nan
         v[reason != OK] = np.nan
         return Sample(u.reshape(shape), v.reshape(shape), reason.reshape(shape))
+
+    def _groups(self, needed: np.ndarray, ok: np.ndarray, k: np.ndarray):
+        """(ks, stacked, sel) per group of the snapshot intervals ``needed``: the snapshot indices
+        ``ks``, their stacked (east, north, zeta) and the points ``sel`` (of ``ok``, interval
+        ``k``) they serve. One group over the whole source when it is kept stacked
+        (:meth:`_stacked_all`); else groups whose snapshots fit in the cache."""
+        if not needed.size:
+            return
+        whole = self._stacked_all()
+        if whole is not None:
+            yield np.arange(self.times.size), whole, np.flatnonzero(ok)
+            return
+        snap = self.snapshot(int(needed[0]))
+        size = sum(a.nbytes for a in (snap.u_east, snap.v_north, snap.zeta))
+        per_group = max(1, CACHE_BYTES // size // 2 - 1)  # intervals whose snapshots fit in memory
+        for group in np.array_split(needed, -(-needed.size // per_group)):
+            sel = np.flatnonzero(ok & (k >= group[0]) & (k <= group[-1]))
+            ks = np.union1d(group, group + 1) if self.times.size > 1 else group
+            self._prefetch(ks)
+            snaps = [self.snapshot(int(q)) for q in ks]
+            yield ks, tuple(np.stack([getattr(sn, a) for sn in snaps]) for a in ("u_east", "v_north", "zeta")), sel
 
     def _at(self, stacked, q, j, i, fy, fx, depth):
         """Currents at located points from stacked snapshots (``stacked`` = east, north, zeta

@@ -32,11 +32,14 @@ DEPTH_NODE_RATIO = 1.1
 #: segments longer than this (m; ~67 h at 0.75 km/h, far beyond any glider segment) get a NaN
 #: ellipse with a warning instead of hours of filtering (e.g. a waypoint thousands of km away)
 MAX_SEGMENT_M = 50_000.0
-#: the depth nodes' covariance series (32 bytes per 0.2 s step) are kept across calls, the
-#: replay calling segment_ellipses once per mission on nodes the missions share; the least
+#: the depth nodes' covariance series (32 bytes per 0.2 s step) are kept across calls, with the
+#: filter's state at their end, the replay calling segment_ellipses twice per mission on nodes
+#: the missions share: a node a later call needs longer is resumed, not run again; the least
 #: recently used are dropped beyond this size
 NODE_CACHE_BYTES = 128 * 2**20
 _NODES: OrderedDict[tuple, np.ndarray] = OrderedDict()
+#: the filter state (fast.STATE_SIZE) at the end of each series of _NODES, by the same key
+_NODE_STATES: dict[tuple, np.ndarray] = {}
 _NODES_LOCK = threading.Lock()
 
 
@@ -149,23 +152,30 @@ def _interpolate(c_lo: np.ndarray, c_hi: np.ndarray, f: np.ndarray) -> np.ndarra
 def _node_series(su: model.FilterSetup, flight: tuple, k: np.ndarray, pitch_rad: np.ndarray, speed_mps: np.ndarray,
                  need: np.ndarray) -> list[np.ndarray]:
     """(Pxx, Pxy, Pyy, Pzz) after 0 .. >= need[i] steps of node i (depth ``DEPTH_NODE_RATIO**k[i]``
-    m), from the cache or run (the missing or too short ones together, in parallel)."""
+    m), from the cache, or run (the missing ones from the start, the too short ones resumed from
+    their cached state: the same numbers; together, in parallel)."""
     keys = [(flight, int(k[i]), float(pitch_rad[i]), float(speed_mps[i])) for i in range(k.size)]
     with _NODES_LOCK:
         have = [_NODES.get(key) for key in keys]
+        state = [_NODE_STATES.get(key) for key in keys]
     todo = np.array([i for i, h in enumerate(have) if h is None or h.shape[0] <= need[i]], dtype=np.int64)
     if todo.size:
-        runs = fast.run_series(su, DEPTH_NODE_RATIO ** k[todo].astype(float), pitch_rad[todo], speed_mps[todo],
-                               need[todo])
-        for i, r in zip(todo, runs):
-            have[i] = r
+        start = np.zeros((todo.size, fast.STATE_SIZE))
+        for row, i in enumerate(todo):
+            if have[i] is not None and state[i] is not None:
+                start[row] = state[i]
+        runs, ends = fast.run_series(su, DEPTH_NODE_RATIO ** k[todo].astype(float), pitch_rad[todo],
+                                     speed_mps[todo], need[todo], start)
+        for row, (i, r) in enumerate(zip(todo, runs)):
+            have[i] = r if not start[row, 0] else np.concatenate([have[i], r[1:]])
+            state[i] = ends[row]
     with _NODES_LOCK:
-        for key, h in zip(keys, have):
+        for key, h, st in zip(keys, have, state):
             if h.nbytes <= NODE_CACHE_BYTES:
-                _NODES[key] = h
+                _NODES[key], _NODE_STATES[key] = h, st
                 _NODES.move_to_end(key)
         while sum(v.nbytes for v in _NODES.values()) > NODE_CACHE_BYTES:
-            _NODES.popitem(last=False)
+            _NODE_STATES.pop(_NODES.popitem(last=False)[0], None)
     return have
 
 

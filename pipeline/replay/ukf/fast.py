@@ -33,6 +33,9 @@ from pipeline.replay.ukf.model import (
 from pipeline.errors import ReplayError
 
 _NS = 2 * N_X + 1
+#: length of a filter state (:func:`_run`): steps taken, diving, depth (m), reference quaternion,
+#: x (N_X), P (N_X x N_X)
+STATE_SIZE = 7 + N_X + N_X * N_X
 #: one parallel launch at a time: each uses every core already, and numba's fallback
 #: "workqueue" threading layer (when no OpenMP/TBB runtime is found) aborts on concurrent
 #: launches from several threads (the driver's threads scheduler runs missions in threads)
@@ -107,21 +110,33 @@ def _invert(a, out, work):
 
 @njit(cache=True, fastmath=True)
 def _run(n_steps, dt, every, pitch, speed, max_depth, q_diag, r_diag, p0_diag, wm, wc, lam,
-         report_steps, out, series):
+         report_steps, out, series, state):
     """Run one segment; ``out[j]`` gets P after ``report_steps[j]`` steps (sorted) and, unless
-    ``series`` is empty, ``series[k]`` the (Pxx, Pxy, Pyy, Pzz) of P after k steps, for k = 0 ..
-    n_steps. 0 = ok, 1 = covariance lost positive definiteness."""
+    ``series`` is empty, ``series[k - k0]`` the (Pxx, Pxy, Pyy, Pzz) of P after k steps, for
+    k = k0 .. n_steps. ``state`` (:data:`STATE_SIZE`) holds the filter after ``k0 = state[0]``
+    steps (k0 = 0: the start, the rest unused) and gets the filter after ``n_steps``: a run
+    resumed from it takes the same steps as one from the start. 0 = ok, 1 = covariance lost
+    positive definiteness."""
     n = N_X
     x = np.zeros(n)
     p = np.zeros((n, n))
-    for i in range(n):
-        p[i, i] = p0_diag[i]
     body_speed = speed / math.cos(pitch)
     w_vert = speed * math.tan(pitch)
-    x[6] = body_speed
-    qref = quat_pitch(-pitch)
-    diving = True
-    depth = 0.0
+    k0 = int(state[0])
+    if k0 == 0:
+        for i in range(n):
+            p[i, i] = p0_diag[i]
+        x[6] = body_speed
+        qref = quat_pitch(-pitch)
+        diving = True
+        depth = 0.0
+    else:
+        diving, depth = state[1] > 0.5, state[2]
+        qref = (state[3], state[4], state[5], state[6])
+        for a in range(n):
+            x[a] = state[7 + a]
+            for b in range(n):
+                p[a, b] = state[7 + n + a * n + b]
     chol = np.zeros((n, n))
     sig = np.zeros((_NS, n))
     dev = np.zeros((_NS, n))
@@ -137,10 +152,10 @@ def _run(n_steps, dt, every, pitch, speed, max_depth, q_diag, r_diag, p0_diag, w
     if keep:
         series[0, 0], series[0, 1], series[0, 2], series[0, 3] = p[0, 0], p[0, 1], p[1, 1], p[2, 2]
     j = 0
-    while j < report_steps.shape[0] and report_steps[j] == 0:
+    while j < report_steps.shape[0] and report_steps[j] == k0:
         out[j, :, :] = p
         j += 1
-    for k in range(n_steps):
+    for k in range(k0, n_steps):
         d_now = dives(k, dt, w_vert, max_depth)
         if d_now != diving:
             qref = quat_normalize(quat_mul(qref, quat_pitch(2.0 * pitch if diving else -2.0 * pitch)))
@@ -241,18 +256,25 @@ def _run(n_steps, dt, every, pitch, speed, max_depth, q_diag, r_diag, p0_diag, w
             out[j, :, :] = p
             j += 1
         if keep:
-            series[k + 1, 0], series[k + 1, 1], series[k + 1, 2], series[k + 1, 3] = p[0, 0], p[0, 1], p[1, 1], p[2, 2]
+            r = k + 1 - k0
+            series[r, 0], series[r, 1], series[r, 2], series[r, 3] = p[0, 0], p[0, 1], p[1, 1], p[2, 2]
+    state[0], state[1], state[2] = n_steps, 1.0 if diving else 0.0, depth
+    state[3], state[4], state[5], state[6] = qref[0], qref[1], qref[2], qref[3]
+    for a in range(n):
+        state[7 + a] = x[a]
+        for b in range(n):
+            state[7 + n + a * n + b] = p[a, b]
     return 0
 
 
 @njit(cache=True, parallel=True)
 def _run_groups(n_steps, dt, every, pitch, speed, max_depth, q_diag, r_diag, p0_diag, wm, wc, lam,
-                offsets, report_steps, out, series_offsets, series, status):
+                offsets, report_steps, out, series_offsets, series, states, status):
     for g in prange(n_steps.shape[0]):
         lo, hi = offsets[g], offsets[g + 1]
         status[g] = _run(n_steps[g], dt, every, pitch[g], speed[g], max_depth[g], q_diag, r_diag, p0_diag,
                          wm, wc, lam, report_steps[lo:hi], out[lo:hi],
-                         series[series_offsets[g]:series_offsets[g + 1]])
+                         series[series_offsets[g]:series_offsets[g + 1]], states[g])
 
 
 def _noise_arrays(su: FilterSetup) -> tuple[np.ndarray, np.ndarray]:
@@ -281,19 +303,28 @@ def run_groups(su: FilterSetup, max_depth_m: np.ndarray, pitch_rad: np.ndarray, 
 
 
 def run_series(su: FilterSetup, max_depth_m: np.ndarray, pitch_rad: np.ndarray, speed_mps: np.ndarray,
-               n_steps: np.ndarray) -> list[np.ndarray]:
+               n_steps: np.ndarray, states: np.ndarray | None = None) -> tuple[list[np.ndarray], np.ndarray]:
     """Position covariance after every step, for g geometries in parallel.
 
-    Parameters are those of :func:`run_groups`, with ``n_steps`` (g,) the steps to run. Returns
-    g arrays of shape (n_steps[i] + 1, 4): (Pxx, Pxy, Pyy, Pzz) (m^2, track frame) after 0 ..
-    n_steps[i] steps.
+    Parameters are those of :func:`run_groups`, with ``n_steps`` (g,) the steps to run to and
+    ``states`` (g, :data:`STATE_SIZE`) the filters to resume (as returned by an earlier call;
+    None or a row of zeros: from the start). Returns g arrays of shape (n_steps[i] - k0 + 1, 4):
+    (Pxx, Pxy, Pyy, Pzz) (m^2, track frame) after k0 .. n_steps[i] steps (k0 the steps a
+    resumed state had taken, else 0), and the states after ``n_steps`` (g, STATE_SIZE). A
+    resumed run gives the very numbers of one from the start.
     """
-    steps = [np.array([n], dtype=np.int64) for n in np.asarray(n_steps, dtype=np.int64)]
-    return _launch(su, max_depth_m, pitch_rad, speed_mps, steps, keep_series=True)[1]
+    n_steps = np.asarray(n_steps, dtype=np.int64)
+    states = np.zeros((n_steps.size, STATE_SIZE)) if states is None else np.array(states, dtype=float)
+    if np.any(states[:, 0] > n_steps):
+        raise ReplayError("ukf run_series: a resumed filter is already past the steps asked for")
+    steps = [np.array([n], dtype=np.int64) for n in n_steps]
+    _, series, states = _launch(su, max_depth_m, pitch_rad, speed_mps, steps, keep_series=True, states=states)
+    return series, states
 
 
 def _launch(su: FilterSetup, max_depth_m, pitch_rad, speed_mps, report_steps: list[np.ndarray],
-            keep_series: bool) -> tuple[list[np.ndarray], list[np.ndarray]]:
+            keep_series: bool, states: np.ndarray | None = None
+            ) -> tuple[list[np.ndarray], list[np.ndarray], np.ndarray]:
     wm, wc = weights()
     q_diag, r_diag = _noise_arrays(su)
     steps = [np.asarray(r, dtype=np.int64) for r in report_steps]
@@ -306,29 +337,33 @@ def _launch(su: FilterSetup, max_depth_m, pitch_rad, speed_mps, report_steps: li
     flat = np.concatenate(sorted_steps) if sorted_steps else np.zeros(0, np.int64)
     n_steps = np.array([int(r.max(initial=0)) for r in sorted_steps], dtype=np.int64)
     out = np.zeros((flat.shape[0], N_X, N_X))
+    start = np.zeros((len(steps), STATE_SIZE)) if states is None else np.asarray(states, float)
+    run_states = np.ascontiguousarray(start[launch]) if len(steps) else np.zeros((0, STATE_SIZE))
     series_offsets = np.zeros(len(sorted_steps) + 1, dtype=np.int64)
     if keep_series:
-        series_offsets[1:] = np.cumsum(n_steps + 1)
+        series_offsets[1:] = np.cumsum(n_steps - run_states[:, 0].astype(np.int64) + 1)
     series = np.zeros((series_offsets[-1], 4))
     status = np.zeros(len(sorted_steps), dtype=np.int64)
     pitch, speed, depth = (np.ascontiguousarray(np.asarray(a, dtype=float)[launch])
                            for a in (pitch_rad, speed_mps, max_depth_m))
     with _LAUNCH, numba.parallel_chunksize(1):
         _run_groups(n_steps, su.dt_s, su.pressure_every, pitch, speed, depth, q_diag, r_diag, su.p0_diag,
-                    wm, wc, LAMBDA, offsets, flat, out, series_offsets, series, status)
+                    wm, wc, LAMBDA, offsets, flat, out, series_offsets, series, run_states, status)
     if status.any():
         bad = np.flatnonzero(status)
         raise ReplayError(f"UKF covariance lost positive definiteness for {bad.size} geometry(ies) "
                           f"(first: depth {depth[bad[0]]} m); check the [ukf] noise model for extreme values")
     result: list[np.ndarray] = [np.empty(0)] * len(steps)
     kept: list[np.ndarray] = [np.empty((0, 4))] * len(steps)
+    end = np.empty_like(run_states)
     for i, (g, o) in enumerate(zip(launch, orders)):
         block = out[offsets[i]:offsets[i + 1]]
         back = np.empty_like(block)
         back[o] = block
         result[g] = back
         kept[g] = series[series_offsets[i]:series_offsets[i + 1]].copy()
-    return result, kept
+        end[g] = run_states[i]
+    return result, kept, end
 
 
 def run(su: FilterSetup, report_steps: np.ndarray) -> np.ndarray:
