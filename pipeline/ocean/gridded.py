@@ -32,7 +32,7 @@ SAMPLE_CHUNK = 65_536
 #: a source whose snapshots all fit in this (bytes; a fetched subset of a mission, typically
 #: 1-80 MB) is read in one go at its first sample and kept stacked: the flights sample it
 #: hundreds of times per mission, and reading and stacking the snapshots each time cost more than
-#: the interpolation
+#: the interpolation (while they are stacked, twice this at most is held)
 WHOLE_BYTES = 256 * 2**20
 
 
