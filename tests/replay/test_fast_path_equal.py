@@ -24,7 +24,7 @@ from pipeline.config import OceanSourceSpec, ReplayParams
 from pipeline.ingest import ingest
 from pipeline.io import read_table
 from pipeline.ocean import open_reader, write_roms
-from pipeline.ocean.fetch import fetch
+from pipeline.ocean import fetch
 from pipeline.ocean.zoo import from_options
 from pipeline.replay import replay
 
