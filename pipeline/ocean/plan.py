@@ -45,16 +45,9 @@ def flight_window(seg: pd.DataFrame, params: ReplayParams = ReplayParams()) -> d
 def mission_segments(deployment_dir: Path, missions: Collection[str] | None = None) -> dict[str, pd.DataFrame]:
     """Segments per mission from ingest's partitions (``segments/<mission>.parquet``)."""
     layout = DeploymentLayout(deployment_dir)
-    ids = layout.ingested_missions()
-    if not ids:
-        raise ConfigError(f"{layout.part_dir(SEGMENTS)}: no <mission>.parquet; run `ingest` for this deployment first")
-    out = {m: io.read_table(layout.part(SEGMENTS, m)) for m in ids}
-    if missions is not None:
-        unknown = sorted(set(missions) - set(out))
-        if unknown:
-            raise ConfigError(f"{deployment_dir}: missions {unknown} not found (have {sorted(out)})")
-        out = {m: df for m, df in out.items() if m in missions}
-    return out
+    ids = layout.select_missions(SEGMENTS, missions, error=ConfigError,
+                                 hint="run `ingest` for this deployment first")
+    return {m: io.read_table(layout.part(SEGMENTS, m)) for m in ids}
 
 
 def positions(seg: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
