@@ -16,7 +16,7 @@ import pandas as pd
 import xarray as xr
 
 from pipeline.config import OceanSourceSpec
-from pipeline.errors import ConfigError
+from pipeline.errors import ConfigError, OceanDataError
 from pipeline.ocean import product
 from pipeline.ocean.product import SubsettableReader
 from pipeline.ocean.remote import is_remote, set_timeout, with_retries
@@ -90,7 +90,7 @@ def _time_name(variables, path: str) -> str:
     """The time variable of one of several files of a source (``ocean_time`` or ``time``)."""
     name = next((n for n in ("ocean_time", "time") if n in variables), None)
     if name is None:
-        raise ConfigError(f"{path}: no 'ocean_time' or 'time' variable to join files on")
+        raise OceanDataError(f"{path}: no 'ocean_time' or 'time' variable to join files on")
     return name
 
 

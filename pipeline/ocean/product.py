@@ -20,7 +20,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Protocol, get_args, runtime_checkable
 
-from pipeline.errors import ConfigError
+from pipeline.errors import ConfigError, OceanDataError
 from pipeline.types import OceanKind, VerticalKind
 
 if TYPE_CHECKING:  # nothing heavy at run time: the CLI lists the products for --help
@@ -138,8 +138,8 @@ def detect(ds: xr.Dataset) -> OceanProduct:
     ordered = sorted(products(), key=lambda p: p.catch_all)
     found = next((p for p in ordered if p.guess_can_open(ds)), None)
     if found is None:
-        raise ConfigError(f"{ds.encoding.get('source', 'dataset')}: no ocean product recognises it "
-                          f"(registered: {', '.join(names())}); give its kind")
+        raise OceanDataError(f"{ds.encoding.get('source', 'dataset')}: no ocean product recognises it "
+                             f"(registered: {', '.join(names())}); give its kind")
     return found
 
 

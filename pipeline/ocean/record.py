@@ -7,7 +7,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from pipeline import io
-from pipeline.errors import (ConfigError, NotCoveredError, OutsideSpatialCoverageError, OutsideTemporalCoverageError,
+from pipeline.errors import (ConfigError, CorruptFileError, NotCoveredError, OutsideSpatialCoverageError, OutsideTemporalCoverageError,
                              PipelineError)
 from pipeline.layout import DeploymentLayout
 from pipeline.ocean import cache
@@ -62,15 +62,15 @@ def open_fetched(deployment_dir: Path, mission: str) -> SubsettableReader:
     if not path.exists():
         raise ConfigError(f"{record_path}: cached subset {path} is missing; re-run `fetch`")
     if rec.get("sha256") and io.sha256_file(path) != rec["sha256"]:
-        raise ConfigError(f"cached subset {path} differs from the SHA-256 recorded in {record_path} (corrupt or "
-                          "replaced): re-run `fetch` (it fetches it again), or delete both files")
+        raise CorruptFileError(f"cached subset {path} differs from the SHA-256 recorded in {record_path} (corrupt or "
+                               "replaced): re-run `fetch` (it fetches it again), or delete both files")
     try:
         reader = open_reader(path, rec.get("kind"))
     except PipelineError:
         raise
     except Exception as exc:
-        raise ConfigError(f"cached subset {path} cannot be read ({type(exc).__name__}: {exc}): delete it and "
-                          f"{record_path}, then re-run `fetch`") from exc
+        raise CorruptFileError(f"cached subset {path} cannot be read ({type(exc).__name__}: {exc}): delete it and "
+                               f"{record_path}, then re-run `fetch`") from exc
     reader.name = rec["source"]["name"]
     reader.synthetic = bool(rec.get("synthetic")) or reader.synthetic
     reader.attrs.update(fetched_from=rec["paths"], sha256=rec.get("sha256"), record=str(record_path))
