@@ -246,7 +246,7 @@ def _mission_tables(mission: str, got: _Collected, series, deployment: str, rule
 
 def ingest(sources: Sequence[Path | str], deployment: str, out_dir: Path, cache_dirs: Sequence[Path | str] = (),
            missions: Collection[str] | None = None, rules: SurfacingRules = SurfacingRules(),
-           root: Path | None = None) -> IngestResult:
+           root: Path | None = None, aggregate_tables: bool = True) -> IngestResult:
     """Ingest Slocum binaries, Dockserver logs and mission files into ``out_dir/deployment``.
 
     Parameters
@@ -260,10 +260,14 @@ def ingest(sources: Sequence[Path | str], deployment: str, out_dir: Path, cache_
     root : the archive root that ``source_file`` is written relative to (recorded in each table's
         Parquet metadata, key ``glider_replay:archive_root``); default: the folder every source lies
         under. The driver passes the deployment's archive root, so one-mission ingests agree.
+    aggregate_tables : rebuild the deployment tables afterwards (:func:`aggregate`). The driver
+        says False: its mission tasks run side by side, and its aggregate stage follows them once
+        (each of N tasks re-reading every partition made a deployment's ingest O(N^2)).
 
     Writes ``<table>/<mission>.parquet`` for surfacings, segments, rejects, sensors, navigation,
     ``waypoints.parquet`` / ``settings.parquet`` from the mission files (kept as they are when
-    ``missions`` is given and no mission file is among the sources), then :func:`aggregate`.
+    ``missions`` is given and no mission file is among the sources), then (``aggregate_tables``)
+    :func:`aggregate`.
     Files needing a missing cache are rejects and are listed in ``IngestResult.missing_caches``
     (``missing_cache_error()``; the CLI exits with status 2 then).
     """
@@ -327,7 +331,8 @@ def ingest(sources: Sequence[Path | str], deployment: str, out_dir: Path, cache_
                           layout.table(WAYPOINTS), WAYPOINTS.schema, root)
             writes.submit(_relative(_frame(SETTINGS, pd.concat(sets, ignore_index=True) if sets else []), root),
                           layout.table(SETTINGS), SETTINGS.schema, root)
-    _aggregate(layout, relative, root)
+    if aggregate_tables:
+        _aggregate(layout, relative, root)
     _log_counts(res, relative, sum(len(w) for w in wpts), sum(len(s) for s in sets))
     return res
 

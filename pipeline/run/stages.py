@@ -117,7 +117,7 @@ def _ingest(ctx: StageContext) -> StageResult:
 
     dep = ctx.dep
     res = ingest(list(ctx.sources), dep.name, dep.output_dir, cache_dirs=list(dep.cache_dirs),
-                 missions=[ctx.mission or UNASSIGNED], root=archive_root(dep.archive))
+                 missions=[ctx.mission or UNASSIGNED], root=archive_root(dep.archive), aggregate_tables=False)
     if res.missing_caches:  # its files were not decoded: the mission is not complete
         raise res.missing_cache_error()
     return StageResult(tuple(_ingested(ctx)),
