@@ -2,9 +2,10 @@
 10,000 segments, Dockserver dialogs + mission files + a ROMS hindcast) through ``python -m pipeline
 run`` end to end, with 1 and then 2 dask workers, and a no-op re-run.
 
-The archive is generated once (by the first run's ``simulate`` stage, timed on its own) and the
-second run reads the same files. Each run is a fresh process; peak memory is the resident set of
-the whole process tree (driver + workers, :func:`bench.run.timed_run`).
+Each run generates the archive in its ``simulate`` stage (the same files: same scenario and seed),
+which the run's summary times on its own and the figures leave out: the pipeline's time is the
+run's less its simulate stage. Each run is a fresh process; peak memory is the resident set of the
+whole process tree (driver + workers, :func:`bench.run.timed_run`).
 
 Targets on 2 cores: the run < 300 s, peak < 2 GiB, the no-op re-run < 5 s.
 """
@@ -13,7 +14,6 @@ from __future__ import annotations
 
 import os
 import re
-import shutil
 import tempfile
 from pathlib import Path
 
@@ -35,8 +35,6 @@ def main() -> None:
         runs = {}
         for workers in (1, 2):
             out = Path(tmp) / f"w{workers}"
-            if workers == 2:  # the same generated archive, not generated again
-                shutil.copytree(Path(tmp) / "w1" / "_generated", out / "_generated")
             wall_s, peak, text = timed_run([str(FLEET), "--out", str(out), "--workers", str(workers)])
             runs[workers] = (wall_s, peak, _stage_seconds(text))
         noop_s, noop_peak, _ = timed_run([str(FLEET), "--out", str(Path(tmp) / "w2"), "--workers", "2"])
