@@ -408,7 +408,7 @@ def _aggregate(layout: DeploymentLayout, fresh: dict[str, dict[str, pd.DataFrame
     """:func:`aggregate`, taking the partitions just written (``fresh[mission][table]``, relative to
     ``root``) from memory. Partitions recorded under another root (the archive moved) are made
     relative to the one root of the deployment table."""
-    jobs = []
+    jobs, recorded = [], []
     for table in _PARTS:
         parts = {m: (fresh[m][table.name], root) if m in fresh else (read_table(p), recorded_root(p))
                  for m, p in ((m, layout.part(table, m)) for m in sorted(set(layout.missions(table)) | set(fresh)))}
@@ -421,7 +421,11 @@ def _aggregate(layout: DeploymentLayout, fresh: dict[str, dict[str, pd.DataFrame
         if table is SURFACINGS and len(df):
             df = df.sort_values(["time_utc", "mission"], kind="stable").reset_index(drop=True)
         jobs.append((df, layout.table(table), table.schema, common))
-    jobs += [(empty_frame(t), layout.table(t), t.schema, root) for t in (WAYPOINTS, SETTINGS) if not layout.table(t).exists()]
+        recorded += [common] if common is not None else []
+    # an archive without mission files: empty tables, under the partitions' archive root too
+    empty_root = Path(os.path.commonpath(recorded)) if recorded else root
+    jobs += [(empty_frame(t), layout.table(t), t.schema, empty_root) for t in (WAYPOINTS, SETTINGS)
+             if not layout.table(t).exists()]
     with _Writes() as writes:
         for job in jobs:
             writes.submit(*job)
