@@ -86,8 +86,12 @@ def rgba(color: str, alpha: float = 1.0) -> tuple[int, int, int, int]:
 
 def hex_color(color: str, lighten: float = 0.0) -> str:
     """``#rrggbb`` of a registered colour, mixed with white by the fraction ``lighten``."""
-    r, g, b, _ = rgba(color)
-    return "#" + "".join(f"{int(round(c + (255 - c) * lighten)):02x}" for c in (r, g, b))
+    return rgb_hex(tuple(int(round(c + (255 - c) * lighten)) for c in rgba(color)[:3]))
+
+
+def rgb_hex(rgb) -> str:
+    """``#rrggbb`` of a 0-255 RGB(A) colour."""
+    return "#" + "".join(f"{int(c):02x}" for c in rgb[:3])
 
 
 def color_name(rgb) -> str:
@@ -99,5 +103,5 @@ def color_name(rgb) -> str:
     return min(CSS4_COLORS, key=lambda name: float(np.sum((np.asarray(to_rgb(CSS4_COLORS[name])) - target) ** 2)))
 
 
-__all__ = ["NO_AIM", "aim_points", "color_name", "drawn", "has_values", "hex_color", "rgba", "status", "values",
+__all__ = ["NO_AIM", "aim_points", "color_name", "drawn", "has_values", "hex_color", "rgb_hex", "rgba", "status", "values",
            "wide_column"]

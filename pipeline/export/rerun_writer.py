@@ -25,7 +25,7 @@ import rerun.blueprint as rrb
 
 from pipeline import aiming
 from pipeline.aiming import AimingMethod
-from pipeline.aiming.points import color_name, rgba
+from pipeline.aiming.points import color_name, rgb_hex, rgba
 from pipeline.export.frames import MissionGeometry, MissionInputs, Written, provenance
 from pipeline.io import atomic_path
 from pipeline.schema import utc_ns
@@ -197,10 +197,6 @@ def kinds(drawn: tuple[AimingMethod, ...]) -> dict[str, tuple]:
     return out | OTHER_KINDS
 
 
-def _hex(rgba) -> str:
-    return "#" + "".join(f"{c:02x}" for c in rgba[:3])
-
-
 def _log_styles(rec: rr.RecordingStream, root: str, drawn: tuple[AimingMethod, ...]) -> int:
     """Colours and sizes of every kind, once (static), and the legend that names them."""
     every = kinds(drawn)
@@ -210,7 +206,7 @@ def _log_styles(rec: rr.RecordingStream, root: str, drawn: tuple[AimingMethod, .
             ("waypoints", "goal waypoints W", COLORS["waypoint"])]
     rows += [(e, text, style["colors"]) for e, (_, style, text) in every.items()]
     text = "| colour | entity | what |\n|---|---|---|\n" + "\n".join(
-        f"| {color_name(c)} ({_hex(c)}) | `{e}` | {t} |" for e, t, c in rows)  # no colour in Rerun's markdown
+        f"| {color_name(c)} ({rgb_hex(c)}) | `{e}` | {t} |" for e, t, c in rows)  # no colour in Rerun's markdown
     rec.log(f"{root}/legend", rr.TextDocument(text, media_type=rr.MediaType.MARKDOWN), static=True)
     return len(every) + 1
 
