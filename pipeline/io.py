@@ -60,20 +60,53 @@ def write_table(df: pd.DataFrame, path: str | os.PathLike, schema: pa.Schema,
                 metadata: dict[str, str] | None = None) -> Path:
     """Write ``df`` as Parquet with exactly ``schema`` (columns in schema order), atomically;
     ``metadata`` goes into the file's key-value metadata beside pandas' own."""
+    return write_arrow(arrow_table(df, schema, metadata, path), path)
+
+
+def arrow_table(df: pd.DataFrame, schema: pa.Schema, metadata: dict[str, str] | None = None,
+                path: str | os.PathLike = "") -> pa.Table:
+    """The Arrow table :func:`write_table` writes (``path``: named in the error for a missing column)."""
     missing = [n for n in schema.names if n not in df.columns]
     if missing:
         raise ValueError(f"table for {path} lacks columns {missing}")
-    table = pa.Table.from_pandas(df[schema.names], schema=schema, preserve_index=False)
+    table = _arrow_table(df, schema)
     if metadata:
         table = table.replace_schema_metadata({**(table.schema.metadata or {}),
                                                **{k.encode(): v.encode() for k, v in metadata.items()}})
+    return table
+
+
+def write_arrow(table: pa.Table, path: str | os.PathLike) -> Path:
+    """Write an :func:`arrow_table` as Parquet, atomically. The encoding, fsync and rename release
+    the GIL: the writes that ingest runs in the background (the conversion from pandas does not)."""
     path = Path(path)
     # dictionary-encode the text columns only: numbers and times rarely repeat, and trying costs
     # more than a third of the write on the long NAVIGATION tables
-    text = [f.name for f in schema if pa.types.is_string(f.type) or pa.types.is_large_string(f.type)]
+    text = [f.name for f in table.schema if pa.types.is_string(f.type) or pa.types.is_large_string(f.type)]
     with atomic_path(path) as tmp:
         pq.write_table(table, tmp, compression="zstd", use_dictionary=text)
     return path
+
+
+def _arrow_table(df: pd.DataFrame, schema: pa.Schema) -> pa.Table:
+    """``df`` as an Arrow table of ``schema`` with pandas' metadata (what ``to_pandas`` restores
+    the dtypes from). That metadata depends only on the columns' names and dtypes (and, for
+    object columns, on their values), so it is made once per table layout, then the columns are
+    converted one by one: pandas' per-frame bookkeeping was most of the cost of ingest's many
+    small partitions."""
+    dtypes = tuple(df[n].dtype for n in schema.names)
+    key = (schema, tuple(map(str, dtypes)))
+    meta = None if any(d == object for d in dtypes) else _PANDAS_METADATA.get(key)
+    if meta is None:
+        table = pa.Table.from_pandas(df[schema.names], schema=schema, preserve_index=False)
+        if not any(d == object for d in dtypes):
+            _PANDAS_METADATA[key] = table.schema.metadata
+        return table
+    arrays = [pa.array(df[f.name], type=f.type, from_pandas=True) for f in schema]
+    return pa.Table.from_arrays(arrays, schema=schema.with_metadata(meta))
+
+
+_PANDAS_METADATA: dict = {}
 
 
 def read_table(path: str | os.PathLike) -> pd.DataFrame:

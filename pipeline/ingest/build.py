@@ -16,6 +16,7 @@ from pipeline.ingest.dives import MAX_SPEED_MPS, dive_columns
 from pipeline.ingest.files import glider_of
 from pipeline.ingest.reasons import binary_reasons
 from pipeline.ingest.files import utc_from_s as _utc
+from pipeline.ingest.frames import frame, text
 from pipeline.schema import SEGMENTS, SENSORS, SURFACINGS
 
 
@@ -145,14 +146,14 @@ def binary_surfacings(s: fw.Sensors, files: list[str], deployment: str, mission:
     speed = fw.setting_at(s, "m_avg_speed", dive_start)
     speed = np.where((speed > 0) & (speed < MAX_SPEED_MPS), speed, np.nan)
     reason, reason_src = binary_reasons(n, *fw.valid(s, "x_hit_a_waypoint")[:2], t_last[:-1], t_first[1:])
-    surf = pd.DataFrame({
+    surf = frame(SURFACINGS, {
         "deployment": deployment, "glider": glider_of(mission), "mission": mission,
         "surfacing_id": np.arange(n, dtype=np.int32),
         "time_utc": _utc(t_first), "gps_lat_deg": lat_f[first], "gps_lon_deg": lon_f[first],
         "last_fix_time_utc": _utc(t_last), "last_fix_lat_deg": lat_f[last], "last_fix_lon_deg": lon_f[last],
         "n_fixes": (last - first + 1).astype(np.int32),
-        "dr_lat_deg": dr_lat, "dr_lon_deg": dr_lon,
-        "wpt_lat_deg": wlat, "wpt_lon_deg": wlon, "wpt_range_m": np.nan, "wpt_bearing_deg": np.nan,
+        "dr_lat_deg": dr_lat, "dr_lon_deg": dr_lon, "dr_error_m": dr_error_m(lat_f[first], lon_f[first], dr_lat, dr_lon),
+        "wpt_lat_deg": wlat, "wpt_lon_deg": wlon, "wpt_range_m": np.full(n, np.nan), "wpt_bearing_deg": np.full(n, np.nan),
         "water_vx_mps": cur["water_vx_mps"], "water_vy_mps": cur["water_vy_mps"],
         "water_v_source": cur["water_v_source"],
         "first_fix_water_vx_mps": cur["first_fix_water_vx_mps"], "first_fix_water_vy_mps": cur["first_fix_water_vy_mps"],
@@ -161,40 +162,44 @@ def binary_surfacings(s: fw.Sensors, files: list[str], deployment: str, mission:
         "avg_speed_mps": speed, "avg_speed_source": np.where(np.isfinite(speed), "binary", "none"),
         "surface_reason": reason, "surface_reason_source": reason_src,
         "because": "", "source_kind": "slocum",
-        "source_file": [files[k] for k in fixes["file"].to_numpy()[first]],
-    })
+        "source_file": text(files, fixes["file"].to_numpy()[first]) if n else np.zeros(0, object),
+    }, n)
     w0, w1 = fw.stay_windows(t_first, rules.water_v_lead_s)
-    return finish_surfacings(surf), _water_v_sensors(s, files, deployment, mission, w0, w1), rejects
+    return surf, _water_v_sensors(s, files, deployment, mission, w0, w1), rejects
+
+
+def dr_error_m(lat_deg: np.ndarray, lon_deg: np.ndarray, dr_lat_deg: np.ndarray, dr_lon_deg: np.ndarray) -> np.ndarray:
+    """Geodesic distance (m) from each first fix to the DR position; NaN where either is unknown."""
+    pts = [np.asarray(x, float) for x in (lat_deg, lon_deg, dr_lat_deg, dr_lon_deg)]
+    ok = np.all([np.isfinite(x) for x in pts], axis=0) if len(pts[0]) else np.zeros(0, bool)
+    err = np.full(len(ok), np.nan)
+    if ok.any():
+        err[ok] = np.asarray(inverse(*(x[ok] for x in pts))[0], float).reshape(-1)
+    return err
 
 
 def finish_surfacings(surf: pd.DataFrame) -> pd.DataFrame:
-    """Columns derived from the others: ``dr_error_m`` (geodesic first fix - DR position)."""
-    surf = surf.copy()
-    ok = surf[["gps_lat_deg", "gps_lon_deg", "dr_lat_deg", "dr_lon_deg"]].notna().all(axis=1).to_numpy()
-    err = np.full(len(surf), np.nan)
-    if ok.any():
-        err[ok] = np.asarray(inverse(surf["gps_lat_deg"].to_numpy(float)[ok], surf["gps_lon_deg"].to_numpy(float)[ok],
-                                     surf["dr_lat_deg"].to_numpy(float)[ok], surf["dr_lon_deg"].to_numpy(float)[ok])[0],
-                             float).reshape(-1)
-    surf["dr_error_m"] = err
-    return surf
+    """Columns derived from the others: ``dr_error_m`` (:func:`dr_error_m`), on a copy."""
+    return surf.assign(dr_error_m=dr_error_m(*(surf[c].to_numpy(float) for c in
+                                               ("gps_lat_deg", "gps_lon_deg", "dr_lat_deg", "dr_lon_deg"))))
 
 
 def _water_v_sensors(s: fw.Sensors, files, deployment, mission, window_start, window_end) -> pd.DataFrame:
     """Every m_water_vx / m_water_vy update as SENSORS rows; surfacing_id is the surfacing whose
     stay window (first fix - lead .. next first fix - lead) holds it, else -1; line is 0."""
-    frames = []
-    for name in ("m_water_vx", "m_water_vy"):
-        t, v, f = fw.valid(s, name)
-        k = np.searchsorted(window_start, t, side="right") - 1
-        inside = (k >= 0) & (t < window_end[np.clip(k, 0, None)]) if len(window_end) else np.zeros(len(t), bool)
-        frames.append(pd.DataFrame({
-            "deployment": deployment, "glider": glider_of(mission), "mission": mission,
-            "surfacing_id": np.where(inside, k, -1).astype(np.int32),
-            "source_file": [files[i] for i in f], "line": np.zeros(len(t), np.int32),
-            "sensor": name, "units": "m/s", "value": v, "age_s": 0.0, "time_utc": _utc(t),
-        }))
-    return pd.concat(frames, ignore_index=True)[SENSORS.names]
+    t, v, f, sid, name = [], [], [], [], []
+    for i, sensor in enumerate(("m_water_vx", "m_water_vy")):
+        ts, vs, fs = fw.valid(s, sensor)
+        k = np.searchsorted(window_start, ts, side="right") - 1
+        inside = (k >= 0) & (ts < window_end[np.clip(k, 0, None)]) if len(window_end) else np.zeros(len(ts), bool)
+        t.append(ts), v.append(vs), f.append(fs), sid.append(np.where(inside, k, -1)), name.append(np.full(len(ts), i))
+    t, v, f, sid, name = (np.concatenate(x) for x in (t, v, f, sid, name))
+    n = len(t)
+    return frame(SENSORS, {
+        "deployment": deployment, "glider": glider_of(mission), "mission": mission,
+        "surfacing_id": sid.astype(np.int32), "source_file": text(files, f) if n else np.zeros(0, object),
+        "line": np.zeros(n, np.int32), "sensor": text(["m_water_vx", "m_water_vy"], name), "units": "m/s",
+        "value": v, "age_s": np.zeros(n), "time_utc": _utc(t)}, n)
 
 
 def segments(surf: pd.DataFrame, sensors: fw.Sensors | None = None, rules: SurfacingRules = SurfacingRules()) -> pd.DataFrame:
@@ -212,7 +217,7 @@ def segments(surf: pd.DataFrame, sensors: fw.Sensors | None = None, rules: Surfa
     t1 = pd.DatetimeIndex(b["time_utc"]).asi8 / 1e9
     rng, _ = inverse(a["last_fix_lat_deg"], a["last_fix_lon_deg"], a["wpt_lat_deg"], a["wpt_lon_deg"])
     realised = fw.published_current(b)
-    seg = pd.DataFrame({
+    cols = {
         "deployment": a["deployment"].to_numpy(), "glider": a["glider"].to_numpy(), "mission": a["mission"].to_numpy(),
         "segment_id": np.arange(n, dtype=np.int32),
         "start_surfacing_id": a["surfacing_id"].to_numpy(np.int32), "end_surfacing_id": b["surfacing_id"].to_numpy(np.int32),
@@ -230,13 +235,11 @@ def segments(surf: pd.DataFrame, sensors: fw.Sensors | None = None, rules: Surfa
         "surface_reason": b["surface_reason"].to_numpy(object),
         "duration_s": t1 - t0,
         "range_wpt_m": np.asarray(rng, float).reshape(-1)[:n],
-    })
-    for k, v in _measured(sensors, t0, t1).items():
-        seg[k] = v
-    for k, v in dive_columns(seg, a["avg_speed_mps"].to_numpy(float), a["avg_speed_source"].to_numpy(object),
-                             sensors, t0, t1, rules.dive_depth_m).items():
-        seg[k] = v
-    return seg[SEGMENTS.names]
+        **_measured(sensors, t0, t1),
+    }
+    cols.update(dive_columns(cols, a["avg_speed_mps"].to_numpy(float), a["avg_speed_source"].to_numpy(object),
+                             sensors, t0, t1, rules.dive_depth_m))
+    return frame(SEGMENTS, cols, n)
 
 
 def _per_segment(t: np.ndarray, s0: np.ndarray, s1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -252,28 +255,49 @@ def _measured(s: fw.Sensors | None, s0: np.ndarray, s1: np.ndarray) -> dict[str,
     if s is None or n == 0:
         return out
 
-    def grouped(t, v):
-        k, inside = _per_segment(t, s0, s1)
-        return pd.Series(v[inside]).groupby(k[inside])
-
-    g = grouped(*depth_series(s)).max()
-    out["max_depth_m"][g.index.to_numpy()] = g.to_numpy()
+    t, d = depth_series(s)
+    k, v = _inside(t, d, s0, s1)
+    np.fmax.at(out["max_depth_m"], k, v)
     t, p, _ = fw.valid(s, "m_pitch")
     p = np.rad2deg(p)
     for key, sel in (("pitch_dive_deg", p < -5.0), ("pitch_climb_deg", p > 5.0)):
-        g = grouped(t[sel], p[sel]).median()
-        out[key][g.index.to_numpy()] = g.to_numpy()
+        out[key] = _median(*_inside(t[sel], p[sel], s0, s1), n)
     t, h, _ = fw.valid(s, "m_heading")
-    gs, gc = grouped(t, np.sin(h)).mean(), grouped(t, np.cos(h)).mean()
-    out["heading_deg"][gs.index.to_numpy()] = np.mod(np.rad2deg(np.arctan2(gs.to_numpy(), gc.to_numpy())), 360.0)
-    t, v, _ = fw.valid(s, "m_speed")
-    g = grouped(t, v).mean()
-    out["speed_mps"][g.index.to_numpy()] = g.to_numpy()
+    k, h = _inside(t, h, s0, s1)
+    out["heading_deg"] = np.mod(np.rad2deg(np.arctan2(_mean(k, np.sin(h), n), _mean(k, np.cos(h), n))), 360.0)
+    out["speed_mps"] = _mean(*_inside(*fw.valid(s, "m_speed")[:2], s0, s1), n)
+    return out
+
+
+def _inside(t: np.ndarray, v: np.ndarray, s0: np.ndarray, s1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(segment index, value) of the updates inside a segment."""
+    k, inside = _per_segment(t, s0, s1)
+    return k[inside], v[inside]
+
+
+def _mean(k: np.ndarray, v: np.ndarray, n: int) -> np.ndarray:
+    """Mean of ``v`` per segment index ``k`` (NaN for a segment without values)."""
+    count = np.bincount(k, minlength=n)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(count > 0, np.bincount(k, weights=v, minlength=n) / count, np.nan)
+
+
+def _median(k: np.ndarray, v: np.ndarray, n: int) -> np.ndarray:
+    """Median of ``v`` per segment index ``k`` (the mean of the two middle values of an even
+    count; NaN for a segment without values)."""
+    order = np.lexsort((v, k))
+    ks, vs = k[order], v[order]
+    lo, hi = np.searchsorted(ks, np.arange(n), "left"), np.searchsorted(ks, np.arange(n), "right")
+    count = hi - lo
+    has = count > 0
+    out = np.full(n, np.nan)
+    out[has] = 0.5 * (vs[(lo + (count - 1) // 2)[has]] + vs[(lo + count // 2)[has]])
     return out
 
 
 def order_surfacings(surf: pd.DataFrame) -> pd.DataFrame:
     """Time-order surfacings and renumber surfacing_id 0.. (SURFACINGS columns)."""
-    s = surf.sort_values("time_utc", kind="stable").reset_index(drop=True)
-    s["surfacing_id"] = np.arange(len(s), dtype=np.int32)
-    return s[SURFACINGS.names]
+    order = np.argsort(surf["time_utc"].to_numpy(), kind="stable")
+    if (np.diff(order) != 1).any():  # most missions' surfacings come in time order already
+        surf = surf.iloc[order]
+    return frame(SURFACINGS, {**surf, "surfacing_id": np.arange(len(surf), dtype=np.int32)}, len(surf))

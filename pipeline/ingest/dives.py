@@ -4,6 +4,8 @@ divides by when it aims (``docs/ingest.md``, "Dives" and "The glider's own speed
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 import numpy as np
 import pandas as pd
 
@@ -38,36 +40,40 @@ def _depth_span(s: fw.Sensors | None, t0: np.ndarray, t1: np.ndarray, threshold_
     return out
 
 
-def through_water_speed_mps(seg: pd.DataFrame, underwater_s: np.ndarray) -> np.ndarray:
+def through_water_speed_mps(seg: Mapping, underwater_s: np.ndarray) -> np.ndarray:
     """Each dive's through-water speed: the dead-reckoned displacement L -> DR position on
     arrival, less the drift the firmware added for the current in force, over the underwater
     time; where the DR position is not logged, the GPS displacement less the realised current's
-    drift (the first-fix estimate at the end surfacing). NaN where neither is known."""
-    la, lo = seg["start_lat_deg"].to_numpy(float), seg["start_lon_deg"].to_numpy(float)
-    out = np.full(len(seg), np.nan)
+    drift (the first-fix estimate at the end surfacing). NaN where neither is known. ``seg``: the
+    SEGMENTS columns, as a frame or a mapping of arrays."""
+    col = {k: np.asarray(seg[k], float) for k in ("start_lat_deg", "start_lon_deg", "end_dr_lat_deg", "end_dr_lon_deg",
+                                                   "end_lat_deg", "end_lon_deg", "water_vx_mps", "water_vy_mps",
+                                                   "realised_water_vx_mps", "realised_water_vy_mps")}
+    la, lo = col["start_lat_deg"], col["start_lon_deg"]
+    out = np.full(len(underwater_s), np.nan)
     for lat, lon, vx, vy, corrected in (
             ("end_dr_lat_deg", "end_dr_lon_deg", "water_vx_mps", "water_vy_mps", True),
             ("end_lat_deg", "end_lon_deg", "realised_water_vx_mps", "realised_water_vy_mps", False)):
-        todo = np.isnan(out) & np.isfinite(seg[lat].to_numpy(float)) & (underwater_s > 0)
+        todo = np.isnan(out) & np.isfinite(col[lat]) & (underwater_s > 0)
         if not todo.any():
             continue
-        e, n = enu(la[todo], lo[todo], seg[lat].to_numpy(float)[todo], seg[lon].to_numpy(float)[todo])
-        cx, cy = seg[vx].to_numpy(float)[todo], seg[vy].to_numpy(float)[todo]
+        e, n = enu(la[todo], lo[todo], col[lat][todo], col[lon][todo])
+        cx, cy = col[vx][todo], col[vy][todo]
         if corrected:  # the firmware's DR drifts with the current only while it corrects for it
-            on = seg["current_correction"].fillna(True).to_numpy(bool)[todo]
+            on = pd.array(seg["current_correction"], dtype="boolean").fillna(True).to_numpy(bool)[todo]
             cx, cy = np.where(on, np.nan_to_num(cx), 0.0), np.where(on, np.nan_to_num(cy), 0.0)
         t = underwater_s[todo]
         out[todo] = np.hypot(e - cx * t, n - cy * t) / t
     return np.where((out > 0) & (out < MAX_SPEED_MPS), out, np.nan)
 
 
-def dive_columns(seg: pd.DataFrame, start_speed_mps: np.ndarray, start_speed_source: np.ndarray,
+def dive_columns(seg: Mapping, start_speed_mps: np.ndarray, start_speed_source: np.ndarray,
                  sensors: fw.Sensors | None, t0: np.ndarray, t1: np.ndarray, dive_depth_m: float) -> dict[str, np.ndarray]:
     """``is_dive``, ``dive_source``, ``underwater_s``, ``avg_speed_mps`` and ``avg_speed_source``
-    of one mission's segments (``seg`` has the SEGMENTS columns up to the measured ones;
-    ``t0``/``t1``: L and end-fix times, s since 1970)."""
-    n = len(seg)
-    depth = seg["max_depth_m"].to_numpy(float)
+    of one mission's segments (``seg`` has the SEGMENTS columns up to the measured ones, as a frame
+    or a mapping of arrays; ``t0``/``t1``: L and end-fix times, s since 1970)."""
+    n = len(t0)
+    depth = np.asarray(seg["max_depth_m"], float)
     logged, dived, secs = fw.underwater(sensors or {}, t0, t1)
     threshold = dive_depth_threshold_m(depth)
     is_dive = np.where(logged, dived, np.where(np.isfinite(depth), depth >= threshold, True))
@@ -75,7 +81,7 @@ def dive_columns(seg: pd.DataFrame, start_speed_mps: np.ndarray, start_speed_sou
     span = _depth_span(sensors, t0, t1, max(dive_depth_m, min(threshold, MIN_DIVE_DEPTH_M)))
     underwater_s = np.where(logged, secs, span)
     underwater_s = np.where(np.isfinite(underwater_s) & (underwater_s > 0), underwater_s,
-                            np.where(is_dive, seg["duration_s"].to_numpy(float), np.nan))
+                            np.where(is_dive, np.asarray(seg["duration_s"], float), np.nan))
     speed, speed_src = start_speed_mps.astype(float).copy(), start_speed_source.astype(object).copy()
     # the latest earlier dive's through-water speed (m_avg_speed too only changes with dives)
     dives = pd.Series(np.where(is_dive, through_water_speed_mps(seg, underwater_s), np.nan)).ffill().to_numpy()

@@ -16,6 +16,7 @@ from pipeline.geo import nmea_to_decimal
 from pipeline.ingest.build import _utc
 from pipeline.ingest.firmware import Sensors, held, valid
 from pipeline.ingest.files import glider_of
+from pipeline.ingest.frames import frame, text
 from pipeline.schema import NAVIGATION, empty_frame
 
 #: sensor -> (column, conversion of the raw value)
@@ -38,7 +39,8 @@ def navigation(s: Sensors | None, files: list[str], deployment: str, mission: st
     if not times:
         return empty_frame(NAVIGATION)
     t = np.unique(np.concatenate(times))  # one row per record time (sbd + dbd of a segment: one row)
-    cols: dict[str, np.ndarray] = {}
+    cols: dict[str, object] = {"time_s": t, "time_utc": _utc(t), "deployment": deployment, "mission": mission,
+                               "glider": glider_of(mission)}
     file = np.full(t.size, -1, dtype=np.int64)
     for name, (col, convert) in NAV_SENSORS.items():
         tv, vv, fv = series[name]
@@ -47,14 +49,8 @@ def navigation(s: Sensors | None, files: list[str], deployment: str, mission: st
         hit = (j < tv.size) & (tv[jj] == t) if tv.size else np.zeros(t.size, bool)
         cols[col] = np.where(hit, np.asarray(convert(vv), dtype=float)[jj] if tv.size else np.nan, np.nan)
         file = np.where((file < 0) & hit, fv[jj] if tv.size else -1, file)
-    df = pd.DataFrame({"time_s": t, **cols})
-    for sensor, col in (("c_wpt_lat", "wpt_lat_deg"), ("c_wpt_lon", "wpt_lon_deg")):
-        tw, vw, _ = valid(s, sensor)
-        df[col] = held(tw, nmea_to_decimal(vw), t)
-    unset = (df["wpt_lat_deg"] == 0) & (df["wpt_lon_deg"] == 0)  # (0, 0): no waypoint set
-    df.loc[unset, ["wpt_lat_deg", "wpt_lon_deg"]] = np.nan
-    df["source_file"] = np.asarray(files, dtype=object)[file] if files else ""
-    df["time_utc"] = _utc(t)
-    df["deployment"], df["mission"] = deployment, mission
-    df["glider"] = glider_of(mission)
-    return df[NAVIGATION.names]
+    wpt = [held(tw, nmea_to_decimal(vw), t) for tw, vw, _ in (valid(s, "c_wpt_lat"), valid(s, "c_wpt_lon"))]
+    unset = (wpt[0] == 0) & (wpt[1] == 0)  # (0, 0): no waypoint set
+    cols["wpt_lat_deg"], cols["wpt_lon_deg"] = (np.where(unset, np.nan, v) for v in wpt)
+    cols["source_file"] = text(files, file) if files else ""
+    return frame(NAVIGATION, cols, t.size)

@@ -181,6 +181,15 @@ def _file_bytes(name: str) -> bytes:
     return Path(name).read_bytes()
 
 
+#: why a file whose one data cycle is the initial one gives no records
+ONLY_INITIAL_CYCLE = ("the only data cycle is the initial one, which repeats the previous file's last values "
+                      "(skipped, as dbdreader does): no new records")
+
+
+def _record_reject(path: Path, mission: str, cycle: int, why: str) -> dict:
+    return {"mission": mission, "source_file": str(path), "position": f"cycle {cycle}", "kind": "record", "reason": why}
+
+
 def _validate(path: Path, mission: str, t: np.ndarray, cols: dict[str, np.ndarray], skip: int, n_good: int,
               broken: str | None) -> tuple[dict[str, tuple[np.ndarray, np.ndarray]], list[dict]]:
     """Per-cycle arrays (``t``: m_present_time of each cycle read, ``cols``: the sensors' values,
@@ -190,8 +199,7 @@ def _validate(path: Path, mission: str, t: np.ndarray, cols: dict[str, np.ndarra
     rejects: list[dict] = []
 
     def rej(c: int, why: str) -> None:
-        rejects.append({"mission": mission, "source_file": str(path), "position": f"cycle {c}", "kind": "record",
-                        "reason": why})
+        rejects.append(_record_reject(path, mission, c, why))
 
     lo, hi = TIME_RANGE_S
     parsed = cycle < n_good
@@ -206,8 +214,7 @@ def _validate(path: Path, mission: str, t: np.ndarray, cols: dict[str, np.ndarra
         names = ", ".join(f"{n} = {cols[n][i]:g}" for n, b in bad_value.items() if b[i])
         rej(int(cycle[i]), f"{names}: not a value a sensor records (|value| >= {MAX_ABS_VALUE:g}); value dropped")
     if skip and n_good == skip and len(t) == 0:
-        rej(0, "the only data cycle is the initial one, which repeats the previous file's last values "
-               "(skipped, as dbdreader does): no new records")
+        rej(0, ONLY_INITIAL_CYCLE)
     if broken and n_good > 0 and not (~parsed).any():  # the partial last cycle was not decoded at all
         rej(n_good, broken)
     out = {}
@@ -262,6 +269,8 @@ def read_one(path: Path, cache_dir: Path, dbd_cls: type | None = None) -> FileRe
                                          f"sensor-list cache {dbd.cacheID}.cac is wrong or damaged for these files"), []
         if not present:
             return {}, mission, None, None, []
+        if n_good == 1 and broken is None and dbd.skip_initial_line:  # dbdreader skips that cycle: nothing to get
+            return {}, mission, None, None, [_record_reject(path, mission, 0, ONLY_INITIAL_CYCLE)]
         got = _get(dbd, present, every_cycle=False)
         if broken is None and n_good > 1 and all(_sane(t, v) for t, v in got):  # the usual case: all valid
             return {name: (np.asarray(t, float), np.asarray(v, float)) for name, (t, v) in zip(present, got)}, \

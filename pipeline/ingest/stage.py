@@ -19,11 +19,12 @@ from pipeline.ingest.files import (UNASSIGNED, CacheDir, archive_root, classify,
                                    mission_order, relative_source,
                                    previous_missions)
 from pipeline.ingest.firmware import carry_forward
+from pipeline.ingest.frames import frame
 from pipeline.ingest.missions import parse_mission_file
 from pipeline.ingest.navigation import navigation
 from pipeline.ingest.slocum import read_binaries
 from pipeline.ingest.steering import steering
-from pipeline.io import ARCHIVE_ROOT_KEY, read_table, write_table
+from pipeline.io import ARCHIVE_ROOT_KEY, arrow_table, read_table, write_arrow
 from pipeline.io import archive_root as recorded_root
 from pipeline.layout import INGEST_PARTS, DeploymentLayout
 from pipeline.schema import (NAVIGATION, REJECTS, SEGMENTS, SENSORS, SETTINGS, STEERING, SURFACINGS, WAYPOINTS, Table,
@@ -58,12 +59,28 @@ class IngestResult:
 
 
 def _frame(table: Table, rows: list[dict] | pd.DataFrame, **const) -> pd.DataFrame:
-    df = pd.DataFrame(rows) if isinstance(rows, list) else rows.copy()
-    for k, v in const.items():
-        df[k] = v
-    if df.empty:
+    """``table``'s frame of ``rows`` (dicts or a frame with the table's columns) with the columns
+    ``const`` set to one value each."""
+    n = len(rows)
+    if not n:
         return empty_frame(table)
-    return df[table.names]
+    if isinstance(rows, list):
+        rows = {c: [r.get(c) for r in rows] for c in table.names if c not in const}
+    return frame(table, {**{c: rows[c] for c in table.names if c not in const}, **const}, n)
+
+
+def _lookup(src: np.ndarray, key: np.ndarray, map_src: np.ndarray, map_key: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """``values`` of the first map entry (``map_src``, ``map_key``) equal to each (``src``, ``key``);
+    -1 where none is."""
+    def pack(a, b):
+        return (a << 32) | (b & 0xFFFFFFFF)
+
+    wanted, keys = pack(src, key), pack(map_src, map_key)
+    uniq, first = np.unique(keys, return_index=True)
+    if not len(uniq):
+        return np.full(len(wanted), -1, np.int64)
+    j = np.clip(np.searchsorted(uniq, wanted), 0, len(uniq) - 1)
+    return np.where(uniq[j] == wanted, values[first][j], -1)
 
 
 def _secs(times: pd.Series) -> np.ndarray:
@@ -204,16 +221,17 @@ def _mission_tables(mission: str, got: _Collected, series, deployment: str, rule
     binary = next((p for p in parts if (p["_src"] == 0).all()), pd.DataFrame())
     dialogs = pd.concat([p for p in parts if not (p["_src"] == 0).all()] or [pd.DataFrame()], ignore_index=True)
     sensors = pd.concat(got.sens.get(mission, []) or [empty_frame(SENSORS).assign(_src=0, _key=0)], ignore_index=True)
-    sensors = sensors.astype({"_src": np.int64, "_key": np.int64})
+    src, key = sensors["_src"].to_numpy(np.int64), sensors["_key"].to_numpy(np.int64)
+    sid = sensors["surfacing_id"].to_numpy(np.int64)
     if not dialogs.empty:
         dialogs, srej, keymap = _merge_stays(dialogs, rules.min_dive_s)
         got.rejects.setdefault(mission, []).extend(srej)
-        if len(keymap):
-            sensors = sensors.merge(keymap.astype(np.int64), on=["_src", "_key"], how="left")
-            moved = sensors["_src_to"].notna()
-            sensors.loc[moved, "_src"] = sensors.loc[moved, "_src_to"].astype(np.int64)
-            sensors.loc[moved, "_key"] = sensors.loc[moved, "_key_to"].astype(np.int64)
-            sensors = sensors.drop(columns=["_src_to", "_key_to"])
+        if len(keymap):  # sensor lines of a folded dialog belong to the stay it was folded into
+            pairs = keymap["_src"].to_numpy(np.int64), keymap["_key"].to_numpy(np.int64)
+            to_src = _lookup(src, key, *pairs, keymap["_src_to"].to_numpy(np.int64))
+            to_key = _lookup(src, key, *pairs, keymap["_key_to"].to_numpy(np.int64))
+            moved = to_src >= 0
+            src, key = np.where(moved, to_src, src), np.where(moved, to_key, key)
         dialogs = dialogs.sort_values("time_utc", kind="stable").reset_index(drop=True)
     both, mrej, merged = _merge_dialogs(binary, dialogs)
     got.rejects.setdefault(mission, []).extend(mrej)
@@ -222,24 +240,23 @@ def _mission_tables(mission: str, got: _Collected, series, deployment: str, rule
         s["water_vx_mps"], s["water_vy_mps"], s["water_v_source"] = carry_forward(
             s["water_vx_mps"].to_numpy(float), s["water_vy_mps"].to_numpy(float),
             s["water_v_source"].to_numpy(object), start_current)
-        s = finish_surfacings(s)[SURFACINGS.names]
-    if not both.empty:
+        s = finish_surfacings(s)
+    if not both.empty:  # sensors point at the renumbered surfacings (merged dialogs: at what they merged into)
         new_id = np.empty(len(both), dtype=np.int64)
-        new_id[both.sort_values("time_utc", kind="stable").index.to_numpy()] = np.arange(len(both))
-        keys = pd.DataFrame({"_src": both["_src"], "_key": both["_key"], "_new": new_id})
+        new_id[np.argsort(both["time_utc"].to_numpy(), kind="stable")] = np.arange(len(both))
+        k_src, k_key, k_new = both["_src"].to_numpy(np.int64), both["_key"].to_numpy(np.int64), new_id
         if merged:
             d = dialogs.loc[list(merged)]
-            keys = pd.concat([keys, pd.DataFrame({"_src": d["_src"].to_numpy(), "_key": d["_key"].to_numpy(),
-                                                  "_new": new_id[list(merged.values())]})])
-        keys = keys.astype({"_src": np.int64, "_key": np.int64}).drop_duplicates(["_src", "_key"])
-        sensors = sensors.merge(keys, on=["_src", "_key"], how="left")
-        sensors["surfacing_id"] = np.where(sensors["_key"] >= 0, sensors["_new"].fillna(-1), -1)
+            k_src = np.concatenate([k_src, d["_src"].to_numpy(np.int64)])
+            k_key = np.concatenate([k_key, d["_key"].to_numpy(np.int64)])
+            k_new = np.concatenate([k_new, new_id[list(merged.values())]])
+        sid = np.where(key >= 0, _lookup(src, key, k_src, k_key, k_new), -1)
     if surfacings_only:  # a previous mission read for the current its glider held at the end
         return {SURFACINGS.name: s}
     seg = segments(s, series, rules) if len(s) > 1 else empty_frame(SEGMENTS)
     return {SURFACINGS.name: s, SEGMENTS.name: seg,
             REJECTS.name: _frame(REJECTS, got.rejects.get(mission, []), deployment=deployment),
-            SENSORS.name: _frame(SENSORS, sensors.astype({"surfacing_id": np.int32})),
+            SENSORS.name: _frame(SENSORS, sensors.assign(surfacing_id=sid.astype(np.int32))),
             NAVIGATION.name: navigation(series, list(files), deployment, mission),
             STEERING.name: steering(series, seg, deployment, mission)}
 
@@ -377,10 +394,11 @@ def _relative(df: pd.DataFrame, root: Path) -> pd.DataFrame:
 
 
 class _Writes:
-    """Tables written atomically a few at a time in the background (Parquet encoding and fsync
-    release the GIL) while the caller goes on; leaving the ``with`` block waits for every write
-    and raises the first error. A table with ``source_file`` records ``root`` as the archive root
-    of its paths."""
+    """Tables converted to Arrow at once, then written atomically in the background (Parquet
+    encoding, fsync and rename release the GIL; converting in the background too made ingest
+    slower, the threads fighting over the GIL) while the caller goes on; leaving the ``with``
+    block waits for every write and raises the first error. A table with ``source_file`` records
+    ``root`` as the archive root of its paths."""
 
     def __enter__(self) -> "_Writes":
         self._pool, self._futures = ThreadPoolExecutor(max_workers=4), []
@@ -388,7 +406,7 @@ class _Writes:
 
     def submit(self, df: pd.DataFrame, path: Path, schema, root: Path | None) -> None:
         meta = {ARCHIVE_ROOT_KEY: str(root)} if root and "source_file" in schema.names else None
-        self._futures.append(self._pool.submit(write_table, df, path, schema, meta))
+        self._futures.append(self._pool.submit(write_arrow, arrow_table(df, schema, meta, path), path))
 
     def __exit__(self, *exc) -> None:
         try:
