@@ -63,13 +63,19 @@ def write_table(df: pd.DataFrame, path: str | os.PathLike, schema: pa.Schema,
     return write_arrow(arrow_table(df, schema, metadata, path), path)
 
 
-def arrow_table(df: pd.DataFrame, schema: pa.Schema, metadata: dict[str, str] | None = None,
+def arrow_table(df: pd.DataFrame | pa.Table, schema: pa.Schema, metadata: dict[str, str] | None = None,
                 path: str | os.PathLike = "") -> pa.Table:
-    """The Arrow table :func:`write_table` writes (``path``: named in the error for a missing column)."""
-    missing = [n for n in schema.names if n not in df.columns]
-    if missing:
-        raise ValueError(f"table for {path} lacks columns {missing}")
-    table = _arrow_table(df, schema)
+    """The Arrow table :func:`write_table` writes (``path``: named in the error for a missing
+    column). ``df`` may already be an Arrow table of ``schema`` (with pandas' metadata)."""
+    if isinstance(df, pa.Table):
+        if not df.schema.equals(schema):
+            raise ValueError(f"table for {path} has schema {df.schema}, not {schema}")
+        table = df
+    else:
+        missing = [n for n in schema.names if n not in df.columns]
+        if missing:
+            raise ValueError(f"table for {path} lacks columns {missing}")
+        table = _arrow_table(df, schema)
     if metadata:
         table = table.replace_schema_metadata({**(table.schema.metadata or {}),
                                                **{k.encode(): v.encode() for k, v in metadata.items()}})
@@ -102,6 +108,8 @@ def _arrow_table(df: pd.DataFrame, schema: pa.Schema) -> pa.Table:
         if not any(d == object for d in dtypes):
             _PANDAS_METADATA[key] = table.schema.metadata
         return table
+    if not len(df):
+        return schema.empty_table().replace_schema_metadata(meta)
     arrays = [pa.array(df[f.name], type=f.type, from_pandas=True) for f in schema]
     return pa.Table.from_arrays(arrays, schema=schema.with_metadata(meta))
 

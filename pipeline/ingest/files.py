@@ -104,7 +104,7 @@ def discover(sources: Sequence[Path | str]) -> list[Path]:
                 found.add(Path(os.path.abspath(src)))
         else:
             raise IngestError(f"{src}: no such file or directory; pass existing files or folders as SOURCE")
-    return sorted(found)
+    return sorted(found, key=lambda p: p.parts)  # Path order, without Path's slow comparisons
 
 
 def archive_root(sources: Sequence[Path | str]) -> Path:
@@ -116,7 +116,7 @@ def archive_root(sources: Sequence[Path | str]) -> Path:
 
 def relative_source(path: str, root: Path) -> str:
     """``path`` relative to the archive ``root``, with ``/`` separators ("" stays "")."""
-    return Path(os.path.relpath(path, root)).as_posix() if path else path
+    return os.path.relpath(path, root).replace(os.sep, "/") if path else path
 
 
 def mission_from_name(path: Path) -> str | None:

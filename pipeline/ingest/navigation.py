@@ -10,14 +10,14 @@ force; (0, 0), an unset goal, is NaN), the other sensors are NaN in records that
 from __future__ import annotations
 
 import numpy as np
-import pandas as pd
+import pyarrow as pa
 
 from pipeline.geo import nmea_to_decimal
 from pipeline.ingest.build import _utc
 from pipeline.ingest.firmware import Sensors, held, valid
 from pipeline.ingest.files import glider_of
-from pipeline.ingest.frames import frame, text
-from pipeline.schema import NAVIGATION, empty_frame
+from pipeline.ingest.frames import arrow, text_array
+from pipeline.schema import NAVIGATION
 
 #: sensor -> (column, conversion of the raw value)
 NAV_SENSORS = {
@@ -30,27 +30,30 @@ NAV_SENSORS = {
 }
 
 
-def navigation(s: Sensors | None, files: list[str], deployment: str, mission: str) -> pd.DataFrame:
-    """The NAVIGATION rows of one mission from its binary series (empty frame when none)."""
+def navigation(s: Sensors | None, files: list[str], deployment: str, mission: str) -> pa.Table:
+    """The NAVIGATION rows of one mission from its binary series, as the Arrow table that is
+    written (166,000 rows on the largest shared mission, read by nothing else in ingest)."""
     if not s:
-        return empty_frame(NAVIGATION)
+        return arrow(NAVIGATION, {}, 0)
     series = {name: valid(s, name) for name in NAV_SENSORS}
     times = [x[0] for x in series.values() if len(x[0])]
     if not times:
-        return empty_frame(NAVIGATION)
+        return arrow(NAVIGATION, {}, 0)
     t = np.unique(np.concatenate(times))  # one row per record time (sbd + dbd of a segment: one row)
     cols: dict[str, object] = {"time_s": t, "time_utc": _utc(t), "deployment": deployment, "mission": mission,
                                "glider": glider_of(mission)}
     file = np.full(t.size, -1, dtype=np.int64)
     for name, (col, convert) in NAV_SENSORS.items():
         tv, vv, fv = series[name]
-        j = np.searchsorted(tv, t, side="left")  # the first file's value logged at that time
-        jj = np.clip(j, 0, max(tv.size - 1, 0))
-        hit = (j < tv.size) & (tv[jj] == t) if tv.size else np.zeros(t.size, bool)
-        cols[col] = np.where(hit, np.asarray(convert(vv), dtype=float)[jj] if tv.size else np.nan, np.nan)
-        file = np.where((file < 0) & hit, fv[jj] if tv.size else -1, file)
+        first = np.ones(tv.size, bool)  # of a time logged twice, the first file's value
+        first[1:] = tv[1:] != tv[:-1]
+        row = np.searchsorted(t, tv[first])  # every logged time is one of t
+        cols[col] = np.full(t.size, np.nan)
+        cols[col][row] = np.asarray(convert(vv[first]), dtype=float)
+        unset = file[row] < 0
+        file[row[unset]] = fv[first][unset]
     wpt = [held(tw, nmea_to_decimal(vw), t) for tw, vw, _ in (valid(s, "c_wpt_lat"), valid(s, "c_wpt_lon"))]
     unset = (wpt[0] == 0) & (wpt[1] == 0)  # (0, 0): no waypoint set
     cols["wpt_lat_deg"], cols["wpt_lon_deg"] = (np.where(unset, np.nan, v) for v in wpt)
-    cols["source_file"] = text(files, file) if files else ""
-    return frame(NAVIGATION, cols, t.size)
+    cols["source_file"] = text_array(files, file, type=NAVIGATION.schema.field("source_file").type) if files else ""
+    return arrow(NAVIGATION, cols, t.size)

@@ -81,10 +81,13 @@ def _readable_name(path: Path, cache_dir: Path) -> str:
     return str(link)
 
 
-def dbd_class(memo: dict[tuple[str, str], tuple[list, list]]) -> type:
-    """A dbdreader.DBD that parses each factored sensor-list cache once (``memo``: (cache dir,
-    cache id) -> (parameter list, all sensor names)): dbdreader re-parses the ~2000-line .cac
-    for every file, the larger part of its time on sbd files."""
+def dbd_class(memo: dict[tuple[str, str, int], tuple[list, list]]) -> type:
+    """A dbdreader.DBD that parses each sensor list once (``memo``: (cache dir, cache id,
+    factored) -> (parameter list, all sensor names)): dbdreader re-parses the ~2000-line .cac of
+    a factored file, or the same list carried in an unfactored one, for every file, the larger
+    part of its time on sbd files. The list's CRC names it: an unfactored file with the CRC of an
+    unfactored file read before carries that list, and its lines are skipped unparsed. Lists from
+    .cac files and from the binaries are kept apart, so that a wrong .cac still fails its files."""
     import dbdreader
     from dbdreader.dbdreader import DBDHeader
 
@@ -92,18 +95,21 @@ def dbd_class(memo: dict[tuple[str, str], tuple[list, list]]) -> type:
         def _read_header(self, cacheDir):
             try:
                 header = DBDHeader()
-                if header.read_header(self.fp) == 0 and header.factored == 1:
+                if header.read_header(self.fp) == 0 and header.factored in (0, 1):
                     cid = header.info["sensor_list_crc"].lower()
-                    known = memo.get((cacheDir, cid))
+                    known = memo.get((cacheDir, cid, header.factored))
                     if known is not None:
+                        if header.factored == 0 and not all(  # the list follows the header: skip it
+                                self.fp.readline().startswith(b"s:") for _ in range(header.info["total_num_sensors"])):
+                            raise ValueError("not a sensor line")  # a damaged list: dbdreader's reading names it
                         header.info["parameter_list"] = known[1]
                         self.fp_binary_start = self.fp.tell()
                         return header.info, known[0], True, cid
             except Exception:
                 pass  # dbdreader's own reading below gives the proper error
             info, parameter, found, cid = super()._read_header(cacheDir)
-            if found and info.get("sensor_list_factored") == 1:
-                memo[(cacheDir, cid)] = (parameter, info["parameter_list"])
+            if found and info.get("sensor_list_factored") in (0, 1):
+                memo[(cacheDir, cid, info["sensor_list_factored"])] = (parameter, info["parameter_list"])
             return info, parameter, found, cid
 
     return SharedCacheDBD

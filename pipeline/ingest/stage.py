@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import pyarrow as pa
 
 from pipeline.errors import MissingCacheError
 from pipeline.ingest.build import SurfacingRules, binary_surfacings, finish_surfacings, order_surfacings, segments
@@ -211,12 +212,13 @@ def _collect_logs(logs: list[Path], deployment: str, got: _Collected) -> None:
 
 def _mission_tables(mission: str, got: _Collected, series, deployment: str, rules: SurfacingRules,
                     start_current: tuple[float, float] | None = None, files: list[str] = (),
-                    surfacings_only: bool = False) -> dict[str, pd.DataFrame]:
-    """The four partition tables of one mission: binary and dialog surfacings merged, time-ordered
+                    surfacings_only: bool = False) -> dict[str, pd.DataFrame | pa.Table]:
+    """The partition tables of one mission: binary and dialog surfacings merged, time-ordered
     and renumbered, surfacings without a current of their own given the latest earlier one
     (``start_current``: what the glider held at the end of its previous mission); sensors
-    pointed at the renumbered surfacings; segments. ``files``: the binaries of ``series`` by
-    index, relative to the archive root (NAVIGATION's ``source_file``)."""
+    pointed at the renumbered surfacings; segments; rejects; steering; navigation (an Arrow
+    table: it is only written). ``files``: the binaries of ``series`` by index, relative to the
+    archive root (NAVIGATION's ``source_file``)."""
     parts = got.surf.get(mission, [])
     binary = next((p for p in parts if (p["_src"] == 0).all()), pd.DataFrame())
     dialogs = pd.concat([p for p in parts if not (p["_src"] == 0).all()] or [pd.DataFrame()], ignore_index=True)
@@ -404,7 +406,7 @@ class _Writes:
         self._pool, self._futures = ThreadPoolExecutor(max_workers=4), []
         return self
 
-    def submit(self, df: pd.DataFrame, path: Path, schema, root: Path | None) -> None:
+    def submit(self, df: pd.DataFrame | pa.Table, path: Path, schema, root: Path | None) -> None:
         meta = {ARCHIVE_ROOT_KEY: str(root)} if root and "source_file" in schema.names else None
         self._futures.append(self._pool.submit(write_arrow, arrow_table(df, schema, meta, path), path))
 
