@@ -17,6 +17,7 @@ import re
 import tempfile
 from pathlib import Path
 
+from bench._stages import print_costs, stage_costs
 from bench.run import ROOT, timed_run
 
 FLEET = ROOT / "catalog" / "fleet" / "fleet.toml"
@@ -32,11 +33,12 @@ def _stage_seconds(summary: str) -> dict[str, float]:
 def main() -> None:
     load0 = os.getloadavg()
     with tempfile.TemporaryDirectory(prefix="bench-fleet-") as tmp:
-        runs = {}
+        runs, costs = {}, {}
         for workers in (1, 2):
             out = Path(tmp) / f"w{workers}"
             wall_s, peak, text = timed_run([str(FLEET), "--out", str(out), "--workers", str(workers)])
             runs[workers] = (wall_s, peak, _stage_seconds(text))
+            costs[workers] = stage_costs(out, text)
         noop_s, noop_peak, _ = timed_run([str(FLEET), "--out", str(Path(tmp) / "w2"), "--workers", "2"])
     load1 = os.getloadavg()
     print(f"load average at start {load0[0]:.2f}, at end {load1[0]:.2f} (1 min)")
@@ -49,6 +51,7 @@ def main() -> None:
               f"{'met' if pipe_s < TARGET_S else 'NOT met'}); peak {peak / 2**20:.0f} MiB "
               f"(target < {TARGET_MIB} MiB: {'met' if peak / 2**20 < TARGET_MIB else 'NOT met'})")
         print("   stages: " + ", ".join(f"{k} {v:.1f} s" for k, v in stages.items()))
+        print_costs(costs[workers], f"   fleet, {workers} worker(s)")
     (w1, _, s1), (w2, _, s2) = runs[1], runs[2]
     p1, p2 = w1 - s1.get("simulate", 0.0), w2 - s2.get("simulate", 0.0)
     print(f"speed-up of 2 workers over 1 (the pipeline, archive generation left out): {p1 / p2:.2f}x")

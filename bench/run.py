@@ -23,6 +23,7 @@ from pathlib import Path
 
 import psutil
 
+from bench._stages import print_costs, stage_costs
 from pipeline.io import read_json
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -68,12 +69,9 @@ def main() -> None:
         out = Path(tmp) / "out"
         args = [str(DEMO), "--out", str(out)]
         full_s, full_mem, text = timed_run(args)
+        costs = stage_costs(out, text)
         manifest = read_json(out / "demo" / "manifest.json")
         missions = sorted(manifest["missions"])
-        stage_s: dict[str, float] = {}
-        for entries in [manifest["deployment_stages"], *manifest["missions"].values()]:
-            for stage, e in entries.items():
-                stage_s[stage] = stage_s.get(stage, 0.0) + e["seconds"]
         noop_s, noop_mem, _ = timed_run(args)
         n_out, out_bytes, verify_s = verification_cost(out / "demo")
         from pipeline.ingest import group_by_mission
@@ -87,8 +85,7 @@ def main() -> None:
     n = len(missions)
     start_s = noop_s
     print(text.strip())
-    print(f"stage seconds (summed over tasks, first run): "
-          + ", ".join(f"{k} {v:.1f}" for k, v in sorted(stage_s.items(), key=lambda kv: -kv[1])))
+    print_costs(costs, "demo, first run")
     print(f"full run from nothing (generate + all stages, {n} missions): {full_s:6.1f} s   (target < 180 s)")
     print(f"no-op re-run:                                       {noop_s:6.1f} s   (target < 5 s; < 2 s with "
           f"output verification on: {'met' if noop_s < 2 else 'missed'})")
