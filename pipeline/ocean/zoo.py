@@ -61,14 +61,16 @@ class RotatingEddy(AnalyticField):
     drift_east_mps: float = 0.0
     drift_north_mps: float = 0.0
 
-    def velocity(self, t_s, lat, lon, depth):
+    def velocity(self, t_s, lat, lon, depth, decay=None):
+        """``decay``: ``exp(-depth / decay_depth_m)`` when the caller has it already (a sum of
+        eddies with one decay depth computes it once: on a model grid it is most of the cost)."""
         east_m, north_m = geo.enu(self.center_lat_deg, self.center_lon_deg, lat, lon)
         t_s = np.asarray(t_s, float)
         x = east_m - self.drift_east_mps * t_s
         y = north_m - self.drift_north_mps * t_s
         rr = (x * x + y * y) / self.radius_m**2
         amp = self.max_speed_mps / self.radius_m * np.exp(0.5 * (1.0 - rr))
-        amp = amp * np.exp(-np.asarray(depth, float) / self.decay_depth_m)
+        amp = amp * (np.exp(-np.asarray(depth, float) / self.decay_depth_m) if decay is None else decay)
         return -amp * y, amp * x
 
 
@@ -158,10 +160,21 @@ class SumField(AnalyticField):
     def velocity(self, t_s, lat, lon, depth):
         u = np.zeros(np.broadcast_shapes(np.shape(lat), np.shape(t_s)))
         v = u.copy()
+        decays: dict[float, np.ndarray] = {}  # the eddies' depth decay, once per decay depth
         for f in self.fields:
             t_f = t_s + (self.epoch - f.epoch) / np.timedelta64(1, "s")
-            fu, fv = f.velocity(t_f, lat, lon, depth)
-            u, v = u + fu, v + fv
+            if isinstance(f, RotatingEddy):
+                decay = decays.get(f.decay_depth_m)
+                if decay is None:
+                    decay = decays[f.decay_depth_m] = np.exp(-np.asarray(depth, float) / f.decay_depth_m)
+                fu, fv = f.velocity(t_f, lat, lon, depth, decay=decay)
+            else:
+                fu, fv = f.velocity(t_f, lat, lon, depth)
+            if u.shape == np.broadcast_shapes(u.shape, np.shape(fu), np.shape(fv)):
+                u += fu  # in place: the same sums, without a new grid-sized array per field
+                v += fv
+            else:
+                u, v = u + fu, v + fv
         return u, v
 
     def elevation(self, t_s, lat, lon):
