@@ -58,7 +58,7 @@ def _per_mission(dep_dir: Path, params) -> list[tuple[str, int, float, float]]:
     from pipeline.replay import replay
 
     layout = DeploymentLayout(dep_dir)
-    ukf._NODES.clear()
+    ukf.clear_node_cache()
     rows = []
     for mission in layout.ingested_missions():
         w, c = time.perf_counter(), time.process_time()

@@ -66,11 +66,11 @@ def main() -> None:
 
     lengths, depths = _modena_like(np.random.default_rng(5))
     segment_ellipses(lengths[:2], depths[:2], pitch_deg=PAPER_PITCH_DEG, speed_mps=PAPER_SPEED_MPS)  # compile
-    ukf._NODES.clear()  # no node kept from an earlier call
+    ukf.clear_node_cache()  # no node kept from an earlier call
     t0 = time.perf_counter()
     e = segment_ellipses(lengths, depths, pitch_deg=PAPER_PITCH_DEG, speed_mps=PAPER_SPEED_MPS)
     seg_s = time.perf_counter() - t0
-    ukf._NODES.clear()
+    ukf.clear_node_cache()
     t0 = time.perf_counter()
     for part_l, part_d in zip(np.split(lengths, MISSION_SPLITS), np.split(depths, MISSION_SPLITS)):
         segment_ellipses(part_l, part_d, pitch_deg=PAPER_PITCH_DEG, speed_mps=PAPER_SPEED_MPS)

@@ -376,6 +376,6 @@ def run(descriptors: Sequence[Path | Deployment], out: Path | None = None, sched
                 dep = dep.with_output(Path(out))
             summary.deployments.append(run_one(dep, executor, missions, lock_wait_s, strict=len(items) == 1))
             if item is not items[-1]:  # the next deployment's peak is its own, not the sum of all
-                executor.recycle(RECYCLE_DEPLOYMENT_RSS_BYTES)
+                executor.recycle(RECYCLE_DEPLOYMENT_RSS_BYTES, release=True)
     summary.seconds = time.perf_counter() - t0
     return summary

@@ -43,9 +43,11 @@ WORKER_MEMORY_LIMIT = "4GiB"
 #: keep memory from task to task (rerun-sdk about 2.5 MB per recording written), so without it a
 #: worker's memory grows with the number of missions it has run rather than with the largest one
 RECYCLE_RSS_BYTES = 640 * 2**20
-#: the same between deployments: a worker that ran a replay (caches of the UKF's depth nodes,
-#: numba's compiled kernels) starts the next deployment afresh
-RECYCLE_DEPLOYMENT_RSS_BYTES = 384 * 2**20
+#: the same between deployments, measured after the worker dropped its caches (the UKF's depth
+#: nodes) and gave its freed heap back to the OS (:func:`released_rss`): what stays is the
+#: imported libraries and compiled kernels (about 460 MiB for a worker that ran every stage),
+#: which the next deployment would load again; more is memory a mission left behind
+RECYCLE_DEPLOYMENT_RSS_BYTES = 512 * 2**20
 #: how often a wait for tasks looks at the cluster's health (s)
 POLL_S = 5.0
 #: a cluster without any worker for this long has lost the tasks it holds (s)
@@ -82,6 +84,27 @@ class _Lost:
 
     def result(self) -> Any:
         raise PipelineError(self.why)
+
+
+def released_rss() -> int:
+    """In a worker: drop the caches kept for the next mission (the UKF's depth nodes), collect
+    garbage and hand the freed heap back to the OS (glibc's ``malloc_trim``); returns the resident
+    memory then (bytes)."""
+    import ctypes
+    import gc
+    import sys
+
+    import psutil
+
+    ukf = sys.modules.get("pipeline.replay.ukf")  # imported only where a replay ran
+    if ukf is not None:
+        ukf.clear_node_cache()
+    gc.collect()
+    try:
+        ctypes.CDLL("libc.so.6").malloc_trim(0)
+    except (OSError, AttributeError):  # not glibc: the memory stays with the allocator
+        pass
+    return psutil.Process().memory_info().rss
 
 
 class Executor:
@@ -201,16 +224,21 @@ class Executor:
                 self._close_dask()  # the next stage starts a fresh cluster (local) or reconnects
                 return
 
-    def recycle(self, above_bytes: int = RECYCLE_RSS_BYTES) -> list[str]:
+    def recycle(self, above_bytes: int = RECYCLE_RSS_BYTES, *, release: bool = False) -> list[str]:
         """Replace this executor's own ``local`` cluster when one of its workers holds more than
         ``above_bytes`` (the next task starts a fresh one); call it when no future is held.
-        Returns the addresses of the workers above the limit (a ``tcp://`` cluster is never
-        touched)."""
+        ``release``: the workers first drop their caches and return freed memory to the OS
+        (:func:`released_rss`), and what they hold then is compared (between deployments: a warm
+        worker saves the next deployment its imports). Returns the addresses of the workers above
+        the limit (a ``tcp://`` cluster is never touched)."""
         if self._cluster is None:
             return []
-        try:  # the workers' memory as their last heartbeat told the scheduler (no wait on a worker)
-            workers = self._client.scheduler_info(n_workers=-1)["workers"]
-            big = sorted(a for a, w in workers.items() if w["metrics"]["memory"] > above_bytes)
+        try:
+            if release:
+                rss = self._client.run(released_rss)
+            else:  # the workers' memory as their last heartbeat told the scheduler (no wait on a worker)
+                rss = {a: w["metrics"]["memory"] for a, w in self._client.scheduler_info(n_workers=-1)["workers"].items()}
+            big = sorted(a for a, b in rss.items() if b > above_bytes)
         except Exception as exc:  # a cluster that cannot answer is replaced as well
             log.warning("dask workers did not report their memory (%s); replacing the cluster", exc)
             big = ["?"]

@@ -161,6 +161,30 @@ def test_recycle_replaces_the_cluster_only_above_the_limit():
         assert len(before) == len(after) == 1 and before != after
 
 
+def test_recycle_after_release_keeps_a_warm_worker_and_replaces_one_holding_more():
+    """Between deployments the workers first drop their caches and return freed memory; the
+    limit is then compared with what they really hold."""
+    import os
+
+    with Executor("local", n_workers=1) as ex:
+        before = {f.result() for f in ex.as_completed(ex.submit_all(os.getpid, [(), ()]))}
+        assert ex.recycle(2**40, release=True) == []  # kept: the same worker runs the next tasks
+        kept = {f.result() for f in ex.as_completed(ex.submit_all(os.getpid, [(), ()]))}
+        assert kept == before
+        assert len(ex.recycle(0, release=True)) == 1
+        after = {f.result() for f in ex.as_completed(ex.submit_all(os.getpid, [(), ()]))}
+        assert after != before
+
+
+def test_released_rss_drops_the_node_cache():
+    import pipeline.replay.ukf as ukf
+    from pipeline.run.executor import released_rss
+
+    ukf.segment_ellipses([800.0], 33.3, pitch_deg=26.0, speed_mps=0.25)
+    assert ukf._NODES
+    assert released_rss() > 0 and not ukf._NODES and not ukf._NODE_STATES
+
+
 def test_local_cluster_is_private_and_serves_no_dashboard():
     """The local cluster listens on 127.0.0.1 over TLS (credentials of this run only) and its
     HTTP server (dask always starts one) serves nothing without --dashboard."""

@@ -38,6 +38,14 @@ _NODE_STATES: dict[tuple, np.ndarray] = {}
 _NODES_LOCK = threading.Lock()
 
 
+def clear_node_cache() -> None:
+    """Forget every cached depth node (a worker between deployments; a benchmark timing a cold
+    cache)."""
+    with _NODES_LOCK:
+        _NODES.clear()
+        _NODE_STATES.clear()
+
+
 @dataclass(frozen=True)
 class Ellipse:
     """3-sigma horizontal position ellipse at an along-track distance.
@@ -263,4 +271,4 @@ def segment_ellipses(lengths_m, max_depths_m, *, pitch_deg, speed_mps, noise: Uk
     return out
 
 
-__all__ = ["Ellipse", "dead_reckoning_ellipses", "segment_ellipses", "PAPER_SPEED_MPS"]
+__all__ = ["Ellipse", "clear_node_cache", "dead_reckoning_ellipses", "segment_ellipses", "PAPER_SPEED_MPS"]
