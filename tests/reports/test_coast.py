@@ -68,3 +68,10 @@ def test_every_map_draws_a_coastline_or_says_why_not(tmp_path):
     title, legend = _map_texts(rows, tracks)
     assert "open sea: no coastline in this box (no land within 3 deg" in title
     assert not any(t.startswith("land:") for t in legend)
+
+
+def test_land_across_the_dateline_is_found_from_both_sides():
+    # the 180th meridian crosses Taveuni, Fiji (16.7-17.1 S, 179.85 E-179.85 W): its land is in a box on
+    # either side (a polygon's wrapped longitudes span nearly 360 deg there, so no box may skip it)
+    for box in ((179.85, -17.1, 180.0, -16.6), (-180.0, -17.1, -179.85, -16.6)):
+        assert any(p.land for p in coast.polygons(*box))
