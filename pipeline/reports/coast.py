@@ -103,6 +103,33 @@ def _contains(lon: np.ndarray, lat: np.ndarray, x: float, y: float) -> bool:
     return bool(np.count_nonzero(crosses & (xs > x)) % 2)
 
 
+def clipped(polygon: Polygon, west_deg: float, south_deg: float, east_deg: float, north_deg: float) -> Polygon:
+    """``polygon`` cut to a box (deg): Sutherland-Hodgman against each side in turn, vectorised.
+
+    Inside the box it is the same polygon, vertex for vertex (a point there is inside both or
+    neither); what lies outside becomes runs along the box's sides. A map draws its coast cut to
+    a box wider than its view: the same coast in view, without the vertices far outside it."""
+    lon, lat = _half_plane(polygon.lon_deg, polygon.lat_deg, west_deg, True)
+    lon, lat = _half_plane(lon, lat, east_deg, False)
+    lat, lon = _half_plane(lat, lon, south_deg, True)
+    lat, lon = _half_plane(lat, lon, north_deg, False)
+    return Polygon(polygon.level, lon, lat)
+
+
+def _half_plane(x: np.ndarray, y: np.ndarray, limit: float, above: bool) -> tuple[np.ndarray, np.ndarray]:
+    """The closed polygon (x, y) cut to x >= ``limit`` (``above``) or x <= ``limit``: for each edge,
+    where it crosses the limit, then its end when that is kept."""
+    inside = x >= limit if above else x <= limit
+    if inside.all():
+        return x, y
+    x1, y1, inside1 = np.roll(x, -1), np.roll(y, -1), np.roll(inside, -1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cross_y = y + (limit - x) * (y1 - y) / (x1 - x)
+    keep = np.stack([inside != inside1, inside1], axis=1).ravel()
+    return (np.stack([np.full_like(x, limit), x1], axis=1).ravel()[keep],
+            np.stack([cross_y, y1], axis=1).ravel()[keep])
+
+
 @dataclass(frozen=True)
 class Nearest:
     distance_m: float

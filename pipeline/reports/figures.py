@@ -82,6 +82,9 @@ def _scale_bar(ax, box: tuple[float, float, float, float]) -> None:
 
 #: a map whose nearest land is closer than this is widened to show that coast
 COAST_CONTEXT_M = 25_000.0
+#: the coast is drawn cut to the map's box widened by this fraction of its size on each side
+#: (what lies beyond is off the map: the same map, without drawing the far coast)
+COAST_MARGIN = 1.0
 
 
 def _with_coast(box: tuple[float, float, float, float]) -> tuple[float, float, float, float]:
@@ -101,7 +104,9 @@ def _coastline(ax, box: tuple[float, float, float, float]) -> str:
     """Draw the GSHHS land inside ``box``; returns '' or why there is no coastline on the map."""
     w, s, e, n = box
     shapes = coast.polygons(w, s, e, n)
+    dx, dy = COAST_MARGIN * (e - w), COAST_MARGIN * (n - s)
     for p in shapes:  # lakes after land, in the sea's colour
+        p = coast.clipped(p, w - dx, s - dy, e + dx, n + dy)
         ax.fill(p.lon_deg, p.lat_deg, facecolor="#e8dcc0" if p.land else "white", edgecolor="0.45", lw=0.7,
                 zorder=0.5 if p.land else 0.6)
     if any(p.land for p in shapes):

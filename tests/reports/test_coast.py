@@ -75,3 +75,23 @@ def test_land_across_the_dateline_is_found_from_both_sides():
     # either side (a polygon's wrapped longitudes span nearly 360 deg there, so no box may skip it)
     for box in ((179.85, -17.1, 180.0, -16.6), (-180.0, -17.1, -179.85, -16.6)):
         assert any(p.land for p in coast.polygons(*box))
+
+
+def test_a_polygon_clipped_to_a_box_is_the_same_inside_it():
+    import numpy as np
+
+    # the mainland around Long Beach (thousands of vertices) cut to a 0.4 x 0.3 deg box
+    box = (-118.4, 33.6, -118.0, 33.9)
+    mainland = max((p for p in coast.polygons(*box) if p.land), key=lambda p: len(p.lon_deg))
+    cut = coast.clipped(mainland, *box)
+    assert 3 < len(cut.lon_deg) < len(mainland.lon_deg) and cut.level == mainland.level
+    assert (cut.lon_deg >= box[0]).all() and (cut.lon_deg <= box[2]).all()
+    assert (cut.lat_deg >= box[1]).all() and (cut.lat_deg <= box[3]).all()
+    inside = ((mainland.lon_deg > box[0]) & (mainland.lon_deg < box[2]) & (mainland.lat_deg > box[1])
+              & (mainland.lat_deg < box[3]))
+    kept = set(zip(cut.lon_deg, cut.lat_deg))
+    assert all(v in kept for v in zip(mainland.lon_deg[inside], mainland.lat_deg[inside]))
+    rng = np.random.default_rng(0)
+    for x, y in zip(rng.uniform(box[0], box[2], 200), rng.uniform(box[1], box[3], 200)):
+        assert coast._contains(cut.lon_deg, cut.lat_deg, x, y) == coast._contains(mainland.lon_deg, mainland.lat_deg, x, y)
+    assert coast.clipped(mainland, -130.0, 0.0, -129.0, 1.0).lon_deg.size == 0  # far from it
