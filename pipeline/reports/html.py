@@ -19,7 +19,7 @@ from pipeline.export.formats import formats, get
 from pipeline.io import atomic_path, read_table
 from pipeline.layout import REPORT_TABLE_FORMATS, DeploymentLayout
 from pipeline.reports.figures import synthetic_label
-from pipeline.reports.tables import HEADING, STATISTICS, SURFACING, difference_tables
+from pipeline.reports.tables import HEADING, STATISTICS, SURFACING, difference_tables, scope_values
 from pipeline.schema import REJECTS, SEGMENTS, SURFACINGS
 
 #: figure stem -> caption, for the deployment figures (maps are captioned per mission)
@@ -97,17 +97,21 @@ def _table(caption: str, header: list[str], rows: list[list[str]], sortable: boo
     return "\n".join(out + ["</tbody></table>"])
 
 
-def _stat_table(stats: pd.DataFrame, scope: str, table: str) -> str:
-    """One of Tables 1-3 (or the surfacing error / heading offset) of one scope, statistics down."""
-    s = stats[(stats["scope"] == scope) & (stats["table"] == table)]
-    names = list(STATISTICS) + ["n"] + sorted(x for x in set(s["statistic"]) if x.startswith("excluded_"))
+def _stat_tables(stats: pd.DataFrame, scope: str) -> list[str]:
+    """Tables 1-3, the method pairs, the surfacing error and the heading offset of one scope."""
+    got = scope_values(stats, scope)
+    return [_stat_table(got, t) for t in (*difference_tables(stats), SURFACING, HEADING)]
+
+
+def _stat_table(got: dict[tuple[str, str], tuple[float, float]], table: str) -> str:
+    """One table of a scope's :func:`~pipeline.reports.tables.scope_values`, statistics down."""
+    names = list(STATISTICS) + ["n"] + sorted(x for t, x in got if t == table and x.startswith("excluded_"))
 
     def value(name: str, col: str) -> str:
-        hit = s[s["statistic"] == name]
-        if not len(hit):
+        if (table, name) not in got:
             return ""
         digits = 0 if name == "n" or name.startswith("excluded_") else (1 if table == SURFACING else 2)
-        return _num(float(hit[col].iloc[0]), digits)
+        return _num(float(got[table, name][0 if col == "range_m" else 1]), digits)
 
     if table == SURFACING:
         header = ["statistic", "surfacing error (m)", "per km of segment (m/km)"]
@@ -217,7 +221,7 @@ def _mission_page(layout: DeploymentLayout, mission: str, rows: pd.DataFrame, st
         body += ["<h2>Map</h2>", _figure(_href(fig, page), f"Map of {mission}: GPS fixes, waypoints, "
                                          "every aiming method's aim points, predicted surfacings, UKF 3-sigma ellipses.")]
     body += ["<h2>Segments</h2>", _segments_table(rows), "<h2>Tables 1-3</h2>"]
-    body += [_stat_table(stats, mission, t) for t in (*difference_tables(stats), SURFACING, HEADING)]
+    body += _stat_tables(stats, mission)
     return _page(f"{name}: {mission}", body)
 
 
@@ -272,7 +276,7 @@ def write_html(deployment_dir: Path, replay_df: pd.DataFrame, stats: pd.DataFram
              "Per-mission tables are on each mission's page. The same numbers: "
              + ", ".join(f'<a href="{_href(t, index)}">{_e(t.name)}</a>'
                          for t in map(layout.report_table, REPORT_TABLE_FORMATS)) + ".</p>"]
-    body += [_stat_table(stats, "deployment", t) for t in (*difference_tables(stats), SURFACING, HEADING)]
+    body += _stat_tables(stats, "deployment")
     body.append("<h2 id=figures>Figures</h2>")
     for stem, caption in CAPTIONS.items():
         if layout.figure(stem).is_file():

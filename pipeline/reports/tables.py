@@ -210,30 +210,38 @@ def difference_tables(stats: pd.DataFrame) -> list[str]:
     return list(TABLES) + [t for t in dict.fromkeys(stats["table"]) if str(t).startswith("pair:")]
 
 
+def scope_values(stats: pd.DataFrame, scope: str) -> dict[tuple[str, str], tuple[float, float]]:
+    """(table, statistic) -> (range_m, bearing_deg) of one scope's statistics (the first row of each)."""
+    s = stats[stats["scope"] == scope]
+    out: dict[tuple[str, str], tuple[float, float]] = {}
+    for key, value in zip(zip(s["table"], s["statistic"]), zip(s["range_m"].to_numpy(float),
+                                                                 s["bearing_deg"].to_numpy(float))):
+        out.setdefault(key, value)
+    return out
+
+
 def _grid(stats: pd.DataFrame, scope: str) -> tuple[list[str], list[list[str]]]:
     """One scope as a header + rows grid: statistics down, each table's range and bearing across."""
-    s = stats[stats["scope"] == scope]
+    got = scope_values(stats, scope)
     header = ["statistic"]
     shown = difference_tables(stats)
     for t in shown:
         header += [f"{t} range (m)", f"{t} bearing (deg)"]
     header += ["surfacing error (m)", "per km (m/km)", "heading offset (deg)"]
-    names = list(STATISTICS) + ["n"] + sorted({x for x in s["statistic"] if x.startswith("excluded_")})
+    names = list(STATISTICS) + ["n"] + sorted({x for _, x in got if x.startswith("excluded_")})
+
+    def cell(table: str, statistic: str, column: int, digits: int) -> str:
+        return _fmt(got[table, statistic][column], digits) if (table, statistic) in got else ""
+
     body = []
     for name in names:
         row = [name]
+        digits = 0 if name == "n" or name.startswith("excluded_") else 2
         for t in shown:
-            hit = s[(s["table"] == t) & (s["statistic"] == name)]
-            digits = 0 if name == "n" or name.startswith("excluded_") else 2
-            row += [_fmt(hit["range_m"].iloc[0], digits) if len(hit) else "",
-                    _fmt(hit["bearing_deg"].iloc[0], digits) if len(hit) else ""]
-        hit = s[(s["table"] == SURFACING) & (s["statistic"] == name)]
-        per = s[(s["table"] == SURFACING) & (s["statistic"] == f"{name}_per_km")]
+            row += [cell(t, name, 0, digits), cell(t, name, 1, digits)]
         digits = 0 if name == "n" or name.startswith("excluded_") else 1
-        head = s[(s["table"] == HEADING) & (s["statistic"] == name)]
-        row += [_fmt(hit["range_m"].iloc[0], digits) if len(hit) else "",
-                _fmt(per["range_m"].iloc[0], digits) if len(per) else "",
-                _fmt(head["bearing_deg"].iloc[0], digits) if len(head) else ""]
+        row += [cell(SURFACING, name, 0, digits), cell(SURFACING, f"{name}_per_km", 0, digits),
+                cell(HEADING, name, 1, digits)]
         body.append(row)
     return header, body
 
