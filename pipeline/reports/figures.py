@@ -20,7 +20,7 @@ from pipeline.export.frames import ellipse_polygon  # noqa: E402
 from pipeline.layout import figure_file  # noqa: E402
 from pipeline.reports import coast  # noqa: E402
 from pipeline.reports.firmware import dr_error_figure  # noqa: E402
-from pipeline.reports.png import content_key, save_png, up_to_date  # noqa: E402
+from pipeline.reports.png import content_key, keyed  # noqa: E402
 from pipeline.reports.tables import SURFACING, TABLES, differences, exclusions  # noqa: E402
 
 DPI = 110
@@ -29,13 +29,6 @@ AIM_MARKERS = {"glider": "^", "ocean": "v"}
 OTHER_MARKERS = ("o", "s", "D", "P", "X", "<", ">", "h")
 #: the UKF ellipses' colour (one no registered method uses)
 ELLIPSE_COLOR = "tab:pink"
-
-
-def _keyed(path: Path, key: str, draw) -> Path:
-    """Draw and save ``path`` unless it already holds the figure of ``key``."""
-    if not up_to_date(path, key):
-        save_png(draw(), path, key, DPI)
-    return path
 
 
 def _box(rows: pd.DataFrame, tracks: pd.DataFrame | None, layers: list[tuple] = ()) -> tuple[float, float, float, float]:
@@ -233,9 +226,9 @@ def figures(replay_df: pd.DataFrame, tracks: dict[str, pd.DataFrame], out_dir: P
         path = figure_file(out_dir, f"map_{mission}")
         key = content_key(path.name, rows, track if track is not None else "no track",
                           own if own is not None else "no aims", [(m.name, m.color) for m in aiming.methods()])
-        paths.append(_keyed(path, key, lambda: mission_map(rows, track, own)))
+        paths.append(keyed(path, key, lambda: mission_map(rows, track, own), DPI))
     key = content_key("deployment", replay_df)
-    paths.append(_keyed(figure_file(out_dir, "histograms"), key, lambda: histograms(replay_df)))
-    paths.append(_keyed(figure_file(out_dir, "surfacing_error"), key, lambda: surfacing_error(replay_df)))
-    paths.append(_keyed(figure_file(out_dir, "dr_error"), key, lambda: dr_error_figure(replay_df)))
+    paths.append(keyed(figure_file(out_dir, "histograms"), key, lambda: histograms(replay_df), DPI))
+    paths.append(keyed(figure_file(out_dir, "surfacing_error"), key, lambda: surfacing_error(replay_df), DPI))
+    paths.append(keyed(figure_file(out_dir, "dr_error"), key, lambda: dr_error_figure(replay_df), DPI))
     return paths

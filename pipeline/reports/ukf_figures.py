@@ -14,7 +14,7 @@ from matplotlib.patches import Ellipse as EllipsePatch  # noqa: E402
 
 from pipeline.config import PAPER_MAX_DEPTH_M, PAPER_PITCH_DEG, PAPER_SPEED_KMH, UkfNoise  # noqa: E402
 from pipeline.layout import figure_file  # noqa: E402
-from pipeline.reports.png import content_key, save_png, up_to_date  # noqa: E402
+from pipeline.reports.png import content_key, keyed  # noqa: E402
 
 #: (file stem, pressure, report distances (m), title) of each figure
 FIGURES = (
@@ -70,12 +70,12 @@ def ukf_figures(out_dir: Path, noise: UkfNoise = UkfNoise()) -> list[Path]:
                 f"{PAPER_PITCH_DEG:g} deg, {PAPER_SPEED_KMH:g} km/h; dead-reckoning UKF (docs/ukf.md)")
     paths = []
     for stem, pressure, distances, title in FIGURES:
-        path = figure_file(out_dir, stem)
-        key = content_key(stem, dataclasses.asdict(noise))
-        if not up_to_date(path, key):  # the same noise model draws the same figure
+        def draw(pressure=pressure, distances=distances, title=title):
             from pipeline.replay.ukf import dead_reckoning_ellipses  # the filter only when drawing
 
-            ellipses = dead_reckoning_ellipses(distances, noise=noise, pressure=pressure)
-            save_png(_plot(ellipses, title, subtitle), path, key, dpi=120)
-        paths.append(path)
+            return _plot(dead_reckoning_ellipses(distances, noise=noise, pressure=pressure), title, subtitle)
+
+        # the same noise model draws the same figure, whatever the deployment
+        paths.append(keyed(figure_file(out_dir, stem), content_key(stem, dataclasses.asdict(noise)), draw, 120,
+                           shared=True))
     return paths

@@ -12,3 +12,21 @@ def test_ukf_figures_written(tmp_path):
         data = p.read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
     assert not list((tmp_path / "figures").glob(".*.tmp"))
+
+
+
+def test_a_second_deployment_gets_the_same_figures_without_drawing_them(tmp_path, monkeypatch):
+    import dataclasses
+
+    import pipeline.reports.ukf_figures as uf
+    from pipeline.reports import png
+
+    def no_drawing(*args):
+        raise AssertionError("drawn again")
+
+    monkeypatch.setattr(png, "_SHARED", {})
+    first = ukf_figures(tmp_path / "a")
+    monkeypatch.setattr(uf, "_plot", no_drawing)
+    second = ukf_figures(tmp_path / "b")
+    assert [p.read_bytes() for p in first] == [p.read_bytes() for p in second]
+    assert all(png.up_to_date(p, png.content_key(p.stem, dataclasses.asdict(uf.UkfNoise()))) for p in second)
