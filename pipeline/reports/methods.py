@@ -39,19 +39,25 @@ def method_rows(scope: str, miss: pd.DataFrame) -> list[dict]:
         rows.append(dict(scope=scope, table=METHODS_TABLE, statistic=f"{method}:{name}", range_m=float(value),
                          bearing_deg=np.nan))
 
-    contestants = [m for m in miss.columns if m != BOUND and np.isfinite(miss[m]).any()]
-    common = miss[contestants].dropna() if contestants else miss.iloc[:0]
-    winners = common.idxmin(axis=1) if len(common) else pd.Series(dtype=object)
-    for m in miss.columns:
-        v = miss[m].to_numpy(float)
-        add(m, "n", np.isfinite(v).sum())
-        add(m, "median_realised_miss_m", np.nanmedian(v) if np.isfinite(v).any() else np.nan)
-        if BASELINE in miss.columns:
-            both = miss[[BASELINE, m]].dropna()
-            add(m, "median_improvement_m", np.median(both[BASELINE] - both[m]) if len(both) else np.nan)
-        if m in contestants:
-            add(m, "fraction_won", (winners == m).mean() if len(common) else np.nan)
-            add(m, "median_common_m", common[m].median() if len(common) else np.nan)
+    names = list(miss.columns)
+    v = miss.to_numpy(float)  # (dives, methods), NaN where a method did not aim
+    aimed = ~np.isnan(v)
+    contestants = [j for j, m in enumerate(names) if m != BOUND and np.isfinite(v[:, j]).any()]
+    # the dives every contestant aimed
+    common = v[aimed[:, contestants].all(axis=1)][:, contestants] if contestants else np.empty((0, 0))
+    winners = np.argmin(common, axis=1) if len(common) else np.array([], int)  # the first of equal misses
+    base = names.index(BASELINE) if BASELINE in names else None
+    for j, m in enumerate(names):
+        add(m, "n", np.isfinite(v[:, j]).sum())
+        add(m, "median_realised_miss_m", np.nanmedian(v[:, j]) if np.isfinite(v[:, j]).any() else np.nan)
+        if base is not None:
+            both = aimed[:, base] & aimed[:, j]
+            with np.errstate(invalid="ignore"):  # inf - inf
+                add(m, "median_improvement_m", np.median(v[both, base] - v[both, j]) if both.any() else np.nan)
+        if j in contestants:
+            k = contestants.index(j)
+            add(m, "fraction_won", (winners == k).mean() if len(common) else np.nan)
+            add(m, "median_common_m", np.median(common[:, k]) if len(common) else np.nan)
             add(m, "n_common", len(common))
     return rows
 
