@@ -23,7 +23,7 @@ from pipeline.io import remove_stale_tmp
 from pipeline.log import console, get_logger, progress, run_log
 from pipeline.run import registry, stages
 from pipeline.run.catalog import Deployment, find_descriptors, load_descriptor
-from pipeline.run.executor import RECYCLE_DEPLOYMENT_RSS_BYTES, Executor
+from pipeline.run.executor import RECYCLE_DEPLOYMENT_RSS_BYTES, Executor, released_rss
 from pipeline.run.lock import deployment_lock
 from pipeline.run.manifest import HashCache, Manifest
 from pipeline.run.registry import Stage, StageContext
@@ -376,6 +376,7 @@ def run(descriptors: Sequence[Path | Deployment], out: Path | None = None, sched
                 dep = dep.with_output(Path(out))
             summary.deployments.append(run_one(dep, executor, missions, lock_wait_s, strict=len(items) == 1))
             if item is not items[-1]:  # the next deployment's peak is its own, not the sum of all
+                released_rss()  # the driver's too: a report's figures, lone tasks run here
                 executor.recycle(RECYCLE_DEPLOYMENT_RSS_BYTES, release=True)
     summary.seconds = time.perf_counter() - t0
     return summary
