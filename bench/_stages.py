@@ -72,9 +72,13 @@ def stage_costs(out_dir: Path, summary: str) -> list[StageCost]:
 
 
 def _fit(segments: np.ndarray, seconds: np.ndarray) -> tuple[float, float]:
-    """(fixed s, s per segment) of the least-squares line; the mean when all sizes are one."""
-    if np.unique(segments).size < 2:
+    """(fixed s, s per segment) of the least-squares line. Missions all of about one size (the
+    largest under twice the smallest, e.g. the fleet's 100 dives each) do not tell the two
+    apart: then (NaN, the mean cost per segment); with no segments at all, (the mean, NaN)."""
+    if segments.max() <= 0:
         return float(seconds.mean()), float("nan")
+    if segments.max() < 2 * max(segments.min(), 1):
+        return float("nan"), float(seconds.sum() / segments.sum())
     per_segment, fixed = np.polyfit(segments, seconds, 1)
     return float(fixed), float(per_segment)
 
@@ -85,7 +89,12 @@ def print_costs(rows: list[StageCost], title: str) -> None:
     print(f"  {'stage':10s} {'level':10s} {'runs':>5s} {'wall s':>7s} {'task s':>7s} {'fixed s':>8s} {'ms/segment':>10s}")
     for r in rows:
         per = "" if np.isnan(r.per_segment_ms) else f"{r.per_segment_ms:.1f}"
-        print(f"  {r.stage:10s} {r.level:10s} {r.runs:5d} {r.wall_s:7.1f} {r.task_s:7.1f} {r.fixed_s:8.3f} {per:>10s}")
+        fixed = "n/a" if np.isnan(r.fixed_s) else f"{r.fixed_s:.3f}"
+        print(f"  {r.stage:10s} {r.level:10s} {r.runs:5d} {r.wall_s:7.1f} {r.task_s:7.1f} {fixed:>8s} {per:>10s}")
     mission = [r for r in rows if r.level == "mission"]
-    print(f"  fixed cost per mission, all mission stages: {sum(r.fixed_s for r in mission):.2f} s; per deployment, "
-          f"its stages: {sum(r.fixed_s for r in rows if r.level == 'deployment'):.2f} s")
+    if any(np.isnan(r.fixed_s) for r in mission):
+        print("  (n/a: the missions are all of about one size, so fixed and per-segment costs cannot be told "
+              "apart; ms/segment is then the mean)")
+    fixed = sum(r.fixed_s for r in mission)
+    print(f"  fixed cost per mission, all mission stages: {'n/a' if np.isnan(fixed) else f'{fixed:.2f} s'}; per "
+          f"deployment, its stages: {sum(r.fixed_s for r in rows if r.level == 'deployment'):.2f} s")
