@@ -13,21 +13,14 @@ Targets on 2 cores: the run < 300 s, peak < 2 GiB, the no-op re-run < 5 s.
 from __future__ import annotations
 
 import os
-import re
 import tempfile
 from pathlib import Path
 
-from bench._stages import print_costs, stage_costs
+from bench._stages import print_costs, stage_costs, wall_by_stage
 from bench.run import ROOT, timed_run
 
 FLEET = ROOT / "catalog" / "fleet" / "fleet.toml"
 TARGET_S, TARGET_NOOP_S, TARGET_MIB = 300.0, 5.0, 2048
-
-
-def _stage_seconds(summary: str) -> dict[str, float]:
-    """``stage -> s`` from the run summary's ``  fleet: simulate 42.4 s, ingest 27.6 s, ...`` line."""
-    line = next((x for x in summary.splitlines() if x.strip().startswith("fleet:")), "")
-    return {m.group(1): float(m.group(2)) for m in re.finditer(r"(\w+) ([\d.]+) s", line)}
 
 
 def main() -> None:
@@ -37,7 +30,7 @@ def main() -> None:
         for workers in (1, 2):
             out = Path(tmp) / f"w{workers}"
             wall_s, peak, text = timed_run([str(FLEET), "--out", str(out), "--workers", str(workers)])
-            runs[workers] = (wall_s, peak, _stage_seconds(text))
+            runs[workers] = (wall_s, peak, wall_by_stage(text))
             costs[workers] = stage_costs(out, text)
         noop_s, noop_peak, _ = timed_run([str(FLEET), "--out", str(Path(tmp) / "w2"), "--workers", "2"])
     load1 = os.getloadavg()

@@ -102,10 +102,11 @@ def _arrow_table(df: pd.DataFrame, schema: pa.Schema) -> pa.Table:
     small partitions."""
     dtypes = tuple(df[n].dtype for n in schema.names)
     key = (schema, tuple(map(str, dtypes)))
-    meta = None if any(d == object for d in dtypes) else _PANDAS_METADATA.get(key)
+    cacheable = not any(d == object for d in dtypes)
+    meta = _PANDAS_METADATA.get(key) if cacheable else None
     if meta is None:
         table = pa.Table.from_pandas(df[schema.names], schema=schema, preserve_index=False)
-        if not any(d == object for d in dtypes):
+        if cacheable:
             _PANDAS_METADATA[key] = table.schema.metadata
         return table
     if not len(df):

@@ -69,18 +69,18 @@ def _frame(table: Table, rows: list[dict] | pd.DataFrame, **const) -> pd.DataFra
     return frame(table, {**{c: rows[c] for c in table.names if c not in const}, **const}, n)
 
 
-def _lookup(src: np.ndarray, key: np.ndarray, map_src: np.ndarray, map_key: np.ndarray, values: np.ndarray) -> np.ndarray:
-    """``values`` of the first map entry (``map_src``, ``map_key``) equal to each (``src``, ``key``);
+def _lookup(src: np.ndarray, key: np.ndarray, map_src: np.ndarray, map_key: np.ndarray) -> np.ndarray:
+    """Index of the first map entry (``map_src``, ``map_key``) equal to each (``src``, ``key``);
     -1 where none is."""
     def pack(a, b):
         return (a << 32) | (b & 0xFFFFFFFF)
 
-    wanted, keys = pack(src, key), pack(map_src, map_key)
-    uniq, first = np.unique(keys, return_index=True)
+    wanted = pack(src, key)
+    uniq, first = np.unique(pack(map_src, map_key), return_index=True)
     if not len(uniq):
         return np.full(len(wanted), -1, np.int64)
     j = np.clip(np.searchsorted(uniq, wanted), 0, len(uniq) - 1)
-    return np.where(uniq[j] == wanted, values[first][j], -1)
+    return np.where(uniq[j] == wanted, first[j], -1)
 
 
 class _Collected:
@@ -125,17 +125,16 @@ def _mission_tables(mission: str, got: _Collected, series, deployment: str, rule
     binary = next((p for p in parts if (p["_src"] == 0).all()), pd.DataFrame())
     dialogs = pd.concat([p for p in parts if not (p["_src"] == 0).all()] or [pd.DataFrame()], ignore_index=True)
     sensors = pd.concat(got.sens.get(mission, []) or [empty_frame(SENSORS).assign(_src=0, _key=0)], ignore_index=True)
-    src, key = sensors["_src"].to_numpy(np.int64), sensors["_key"].to_numpy(np.int64)
+    src, key = sensors["_src"].to_numpy(np.int64, copy=True), sensors["_key"].to_numpy(np.int64, copy=True)
     sid = sensors["surfacing_id"].to_numpy(np.int64)
     if not dialogs.empty:
         dialogs, srej, keymap = merge_stays(dialogs, rules.min_dive_s)
         got.rejects.setdefault(mission, []).extend(srej)
         if len(keymap):  # sensor lines of a folded dialog belong to the stay it was folded into
-            pairs = keymap["_src"].to_numpy(np.int64), keymap["_key"].to_numpy(np.int64)
-            to_src = _lookup(src, key, *pairs, keymap["_src_to"].to_numpy(np.int64))
-            to_key = _lookup(src, key, *pairs, keymap["_key_to"].to_numpy(np.int64))
-            moved = to_src >= 0
-            src, key = np.where(moved, to_src, src), np.where(moved, to_key, key)
+            at = _lookup(src, key, keymap["_src"].to_numpy(np.int64), keymap["_key"].to_numpy(np.int64))
+            moved = at >= 0
+            src[moved] = keymap["_src_to"].to_numpy(np.int64)[at[moved]]
+            key[moved] = keymap["_key_to"].to_numpy(np.int64)[at[moved]]
         dialogs = dialogs.sort_values("time_utc", kind="stable").reset_index(drop=True)
     both, mrej, merged = merge_dialogs(binary, dialogs)
     got.rejects.setdefault(mission, []).extend(mrej)
@@ -154,7 +153,8 @@ def _mission_tables(mission: str, got: _Collected, series, deployment: str, rule
             k_src = np.concatenate([k_src, d["_src"].to_numpy(np.int64)])
             k_key = np.concatenate([k_key, d["_key"].to_numpy(np.int64)])
             k_new = np.concatenate([k_new, new_id[list(merged.values())]])
-        sid = np.where(key >= 0, _lookup(src, key, k_src, k_key, k_new), -1)
+        at = _lookup(src, key, k_src, k_key)
+        sid = np.where((key >= 0) & (at >= 0), k_new[at], -1)
     if surfacings_only:  # a previous mission read for the current its glider held at the end
         return {SURFACINGS.name: s}
     seg = segments(s, series, rules) if len(s) > 1 else empty_frame(SEGMENTS)
