@@ -87,9 +87,9 @@ class _Lost:
 
 
 def released_rss() -> int:
-    """In a worker: drop the caches kept for the next mission (the UKF's depth nodes), collect
-    garbage and hand the freed heap back to the OS (glibc's ``malloc_trim``); returns the resident
-    memory then (bytes)."""
+    """In this process (a worker, or the driver between deployments): drop the caches kept for
+    the next mission (the UKF's depth nodes), collect garbage and hand the freed heap back to the
+    OS (glibc's ``malloc_trim``); returns the resident memory then (bytes)."""
     import ctypes
     import gc
     import sys
