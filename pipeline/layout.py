@@ -81,6 +81,12 @@ def ocean_cache_dir(output_root: Path) -> Path:
     return Path(output_root) / "_cache" / "ocean"
 
 
+def ukf_cache_dir(output_root: Path) -> Path:
+    """The UKF depth-node store of an output root, shared by its deployments (their numbers are
+    the filter's, whichever deployment first ran them): ``<output>/_cache/ukf``."""
+    return Path(output_root) / "_cache" / "ukf"
+
+
 def files_under(folder: Path, pattern: str = "*") -> list[Path]:
     """Every file matching ``pattern`` under ``folder``, recursively (hidden ones left out), sorted."""
     return sorted(p for p in Path(folder).rglob(pattern) if p.is_file() and not p.name.startswith("."))
@@ -258,4 +264,5 @@ class DeploymentLayout:
 
 
 __all__ = ["DeploymentLayout", "INGEST_PARTS", "PARTITIONED", "REPLAYS_DIR", "REPORT_TABLE_FORMATS", "UNASSIGNED",
-           "dac_current_file", "figure_file", "files_under", "ocean_cache_dir", "og1_file", "report_table_file"]
+           "dac_current_file", "figure_file", "files_under", "ocean_cache_dir", "og1_file", "report_table_file",
+           "ukf_cache_dir"]

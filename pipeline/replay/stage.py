@@ -27,6 +27,7 @@ from pipeline.glider.flight import fly
 from pipeline.glider.onboard import flight_time_s
 from pipeline.glider.steering import segment_residuals
 from pipeline.replay.checks import dr_check, ukf_ellipses
+from pipeline.replay.ukf import node_store
 from pipeline.replay.methods import aim_all, aims_table
 from pipeline.schema import AIMS, FORECASTS, REPLAY, SEGMENTS, SETTINGS, STEERING, TRACKS, empty_frame
 
@@ -275,7 +276,7 @@ def _tracks(seg: pd.DataFrame, flight, m: int, time_step_s: float) -> pd.DataFra
 
 
 def replay(deployment_dir: Path, params: ReplayParams = ReplayParams(), missions: Collection[str] | None = None,
-           ocean: OceanReader | None = None) -> list[Path]:
+           ocean: OceanReader | None = None, ukf_cache: Path | None = None) -> list[Path]:
     """Replay every (or the given) mission of a deployment.
 
     Parameters
@@ -287,6 +288,10 @@ def replay(deployment_dir: Path, params: ReplayParams = ReplayParams(), missions
         Mission ids; default all with a segments partition.
     ocean : OceanReader, optional
         Currents; default ``pipeline.ocean.open_fetched(deployment_dir, mission)``.
+    ukf_cache : Path, optional
+        Folder of the UKF depth nodes shared with other missions, deployments and processes
+        (:mod:`pipeline.replay.ukf.store`; the run's ``<output>/_cache/ukf``); default: this
+        process's memory only. The numbers are the same either way.
 
     Returns
     -------
@@ -298,26 +303,32 @@ def replay(deployment_dir: Path, params: ReplayParams = ReplayParams(), missions
     wanted = layout.select_missions(SEGMENTS, missions, error=ReplayError,
                                     hint="run the ingest stage first (python -m pipeline ingest ...)")
     mission_files = mission_file_correction(deployment_dir)
-    written: list[Path] = []
-    for mission in wanted:
-        seg = read_table(layout.part(SEGMENTS, mission))
-        missing = [c for c in SEGMENTS.names if c not in seg.columns]
-        if missing:
-            raise ReplayError(f"{layout.part(SEGMENTS, mission)}: missing columns {missing}; re-run the ingest stage")
-        seg = seg.sort_values("segment_id")
-        steering, forecasts = (_optional(p) for p in (layout.part(STEERING, mission), layout.forecasts(mission)))
-        have_l, have_w, reach = _aimable(seg, _flight_settings(seg, params)[0], params)
-        if not (have_l & have_w & reach).any():  # nothing to aim at: rows (all flagged), no ocean needed
-            rows, tracks, aims = replay_segments(seg, None, params, mission_files, steering, forecasts)
-        else:
-            reader = _ocean_for(deployment_dir, mission, ocean)
-            try:
-                rows, tracks, aims = replay_segments(seg, reader, params, mission_files, steering, forecasts)
-            finally:
-                if ocean is None and hasattr(reader, "close"):
-                    reader.close()
-        written.append(write_table(rows, layout.replay(mission), REPLAY.schema))
-        written.append(write_table(tracks, layout.tracks(mission), TRACKS.schema))
-        written.append(write_table(aims, layout.aims(mission), AIMS.schema))
-        log.info("replay %s: %d segments, %d flagged", mission, len(rows), int((problem_flags(rows["flags"]) != "").sum()))
+    with node_store(ukf_cache):
+        return [p for mission in wanted for p in _replay_mission(layout, mission, params, ocean, mission_files)]
+
+
+def _replay_mission(layout: DeploymentLayout, mission: str, params: ReplayParams, ocean: OceanReader | None,
+                    mission_files: bool | None) -> list[Path]:
+    """Replay one mission; returns the files written."""
+    deployment_dir = layout.root
+    seg = read_table(layout.part(SEGMENTS, mission))
+    missing = [c for c in SEGMENTS.names if c not in seg.columns]
+    if missing:
+        raise ReplayError(f"{layout.part(SEGMENTS, mission)}: missing columns {missing}; re-run the ingest stage")
+    seg = seg.sort_values("segment_id")
+    steering, forecasts = (_optional(p) for p in (layout.part(STEERING, mission), layout.forecasts(mission)))
+    have_l, have_w, reach = _aimable(seg, _flight_settings(seg, params)[0], params)
+    if not (have_l & have_w & reach).any():  # nothing to aim at: rows (all flagged), no ocean needed
+        rows, tracks, aims = replay_segments(seg, None, params, mission_files, steering, forecasts)
+    else:
+        reader = _ocean_for(deployment_dir, mission, ocean)
+        try:
+            rows, tracks, aims = replay_segments(seg, reader, params, mission_files, steering, forecasts)
+        finally:
+            if ocean is None and hasattr(reader, "close"):
+                reader.close()
+    written = [write_table(rows, layout.replay(mission), REPLAY.schema),
+               write_table(tracks, layout.tracks(mission), TRACKS.schema),
+               write_table(aims, layout.aims(mission), AIMS.schema)]
+    log.info("replay %s: %d segments, %d flagged", mission, len(rows), int((problem_flags(rows["flags"]) != "").sum()))
     return written

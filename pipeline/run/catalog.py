@@ -47,7 +47,7 @@ from pipeline import PROJECT_ROOT
 from pipeline.config import OceanSourceSpec, ReplayParams, ReportParams, UkfNoise
 from pipeline.config_reader import ConfigReader, ocean_spec, read_toml
 from pipeline.errors import ConfigError
-from pipeline.layout import DeploymentLayout, ocean_cache_dir
+from pipeline.layout import DeploymentLayout, ocean_cache_dir, ukf_cache_dir
 from pipeline.ocean import product
 
 #: the folder holding ``pipeline/``: the project checkout when the package runs from one
@@ -105,6 +105,11 @@ class Deployment:
     @property
     def ocean_cache(self) -> Path:
         return self.ocean_cache_dir or ocean_cache_dir(self.output_dir)
+
+    @property
+    def ukf_cache(self) -> Path:
+        """The UKF depth nodes of every deployment of the output (:mod:`pipeline.replay.ukf.store`)."""
+        return ukf_cache_dir(self.output_dir)
 
     @property
     def generated_dir(self) -> Path:

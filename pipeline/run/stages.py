@@ -224,7 +224,7 @@ register(Stage(
 def _replay(ctx: StageContext) -> StageResult:
     from pipeline.replay import replay
 
-    replay(ctx.dep.deployment_dir, ctx.dep.replay, missions=[ctx.mission])
+    replay(ctx.dep.deployment_dir, ctx.dep.replay, missions=[ctx.mission], ukf_cache=ctx.dep.ukf_cache)
     return StageResult(tuple(_replayed(ctx)))
 
 

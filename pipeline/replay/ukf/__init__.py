@@ -17,7 +17,8 @@ import numpy as np
 from pipeline.config import MAX_WAYPOINT_RANGE_M, PAPER_MAX_DEPTH_M, PAPER_PITCH_DEG, PAPER_SPEED_MPS, UkfNoise
 from pipeline.errors import ConfigError
 from pipeline.log import get_logger
-from pipeline.replay.ukf import fast, model
+from pipeline.replay.ukf import fast, model, store
+from pipeline.replay.ukf.store import node_store
 
 log = get_logger(__name__)
 
@@ -161,6 +162,13 @@ def _node_series(su: model.FilterSetup, flight: tuple, k: np.ndarray, pitch_rad:
     with _NODES_LOCK:
         have = [_NODES.get(key) for key in keys]
         state = [_NODE_STATES.get(key) for key in keys]
+    disk = store.folder()
+    if disk is not None:
+        for i, key in enumerate(keys):
+            if have[i] is None or have[i].shape[0] <= need[i]:
+                stored = store.load(disk, key, fast.STATE_SIZE)
+                if stored is not None and (have[i] is None or stored[0].shape[0] > have[i].shape[0]):
+                    have[i], state[i] = stored
     todo = np.array([i for i, h in enumerate(have) if h is None or h.shape[0] <= need[i]], dtype=np.int64)
     if todo.size:
         start = np.zeros((todo.size, fast.STATE_SIZE))
@@ -172,6 +180,8 @@ def _node_series(su: model.FilterSetup, flight: tuple, k: np.ndarray, pitch_rad:
         for row, (i, r) in enumerate(zip(todo, runs)):
             have[i] = r if not start[row, 0] else np.concatenate([have[i], r[1:]])
             state[i] = ends[row]
+            if disk is not None:
+                store.save(disk, keys[i], have[i], state[i])
     with _NODES_LOCK:
         for key, h, st in zip(keys, have, state):
             if h.nbytes <= NODE_CACHE_BYTES:
@@ -271,4 +281,4 @@ def segment_ellipses(lengths_m, max_depths_m, *, pitch_deg, speed_mps, noise: Uk
     return out
 
 
-__all__ = ["Ellipse", "clear_node_cache", "dead_reckoning_ellipses", "segment_ellipses", "PAPER_SPEED_MPS"]
+__all__ = ["Ellipse", "clear_node_cache", "dead_reckoning_ellipses", "node_store", "segment_ellipses", "PAPER_SPEED_MPS"]
