@@ -5,8 +5,8 @@ method, and the segments per second per core, each beside its target.
 Inputs are made untimed: the demo (simulated from ``catalog/deployments/demo.toml``) and
 :data:`SHARED` of ``catalog/shared`` are ingested, fetched (their synthetic ROMS subsets) and
 forecast into a temporary folder. Then every mission is replayed alone, in order, in this
-process, as a run's worker does (the UKF node cache warm from the earlier missions, emptied
-before each deployment); wall and CPU time (this process, all its threads) per mission are fitted
+process, as a run's worker does (the UKF nodes in the output's node store, empty at the start,
+and the memory cache emptied before each deployment); wall and CPU time (this process, all its threads) per mission are fitted
 with ``time = fixed + per_segment * segments`` (least squares over the missions). Per core is
 segments per CPU second. The load average at start and end says how busy the machine was.
 """
@@ -54,7 +54,7 @@ def _per_mission(dep_dir: Path, params) -> list[tuple[str, int, float, float]]:
     """(mission, segments, wall s, CPU s) of replaying each mission alone."""
     import pipeline.replay.ukf as ukf
     from pipeline.io import read_table
-    from pipeline.layout import DeploymentLayout
+    from pipeline.layout import DeploymentLayout, ukf_cache_dir
     from pipeline.replay import replay
 
     layout = DeploymentLayout(dep_dir)
@@ -62,7 +62,7 @@ def _per_mission(dep_dir: Path, params) -> list[tuple[str, int, float, float]]:
     rows = []
     for mission in layout.ingested_missions():
         w, c = time.perf_counter(), time.process_time()
-        replay(dep_dir, params, missions=[mission])
+        replay(dep_dir, params, missions=[mission], ukf_cache=ukf_cache_dir(dep_dir.parent))
         rows.append((mission, len(read_table(layout.replay(mission))), time.perf_counter() - w, time.process_time() - c))
     return rows
 
