@@ -19,7 +19,8 @@ log = get_logger(__name__)
 __all__ = ["report", "tables"]
 
 
-def report(deployment_dir: Path, noise: UkfNoise = UkfNoise(), params: ReportParams = ReportParams()) -> list[Path]:
+def report(deployment_dir: Path, noise: UkfNoise = UkfNoise(), params: ReportParams = ReportParams(),
+           fan_out=None) -> list[Path]:
     """Tables and figures of every replayed mission of a deployment.
 
     Reads ``DIR/<dep>/replay/<mission>.parquet`` (+ ``tracks/<mission>.parquet``, ``aims/``), writes
@@ -28,6 +29,9 @@ def report(deployment_dir: Path, noise: UkfNoise = UkfNoise(), params: ReportPar
     HTML pages ``reports/index.html``, ``reports/missions/<mission>.html``
     (:mod:`pipeline.reports.html`), which link the replays of ``replays/`` that exist. The
     tables also hold Tables 1-3's statistics for every method pair of ``params.pairs``.
+
+    ``fan_out(fn, calls)`` draws the figures (:func:`pipeline.reports.figures.figures`; the run
+    hands its workers', :attr:`pipeline.run.registry.StageContext.fan_out`); default: in turn here.
 
     Returns
     -------
@@ -58,7 +62,7 @@ def report(deployment_dir: Path, noise: UkfNoise = UkfNoise(), params: ReportPar
     aims = pd.concat([read_table(p) for p in aim_files], ignore_index=True) if aim_files else None
     stats = tables(replay_df, aims, params.pairs)
     paths = write_tables(stats, layout.reports_dir, sources, replay_df)
-    paths += figures(replay_df, tracks, layout.figures_dir, aims)
+    paths += figures(replay_df, tracks, layout.figures_dir, aims, fan_out)
     paths += list(ukf_figures(layout.figures_dir, noise))
     paths += write_html(deployment_dir, replay_df, stats, sources)  # after the figures it shows
     return paths

@@ -20,7 +20,7 @@ from pipeline.export.frames import ellipse_polygon  # noqa: E402
 from pipeline.layout import figure_file  # noqa: E402
 from pipeline.reports import coast  # noqa: E402
 from pipeline.reports.firmware import dr_error_figure  # noqa: E402
-from pipeline.reports.png import content_key, keyed  # noqa: E402
+from pipeline.reports.png import content_key, keyed, up_to_date  # noqa: E402
 from pipeline.reports.tables import SURFACING, TABLES, differences, exclusions  # noqa: E402
 
 DPI = 110
@@ -213,22 +213,37 @@ def surfacing_error(replay_df: pd.DataFrame):
     return fig
 
 
+#: the figures :func:`figures` draws, by name (a fanned-out job names its figure)
+DRAW = {"map": mission_map, "histograms": histograms, "surfacing_error": surfacing_error,
+        "dr_error": dr_error_figure}
+
+
+def draw_keyed(path: Path, key: str, name: str, args: tuple) -> Path:
+    """:func:`pipeline.reports.png.keyed` of figure ``DRAW[name](*args)`` (one job of :func:`figures`)."""
+    return keyed(path, key, lambda: DRAW[name](*args), DPI)
+
+
 def figures(replay_df: pd.DataFrame, tracks: dict[str, pd.DataFrame], out_dir: Path,
-            aims: pd.DataFrame | None = None) -> list[Path]:
+            aims: pd.DataFrame | None = None, fan_out=None) -> list[Path]:
     """Write ``map_<mission>.png`` (with the aim points of every registered method that has
     ``aims`` rows, AIMS), ``histograms.png``, ``surfacing_error.png`` and ``dr_error.png`` into
-    ``out_dir``."""
+    ``out_dir``. The figures not up to date are drawn by ``fan_out(draw_keyed, jobs)`` (the
+    run's workers, :attr:`pipeline.run.registry.StageContext.fan_out`; default: here, in turn)."""
     out_dir = Path(out_dir)
-    paths = []
+    jobs = []
     for mission, rows in replay_df.groupby("mission", sort=True):  # an unchanged mission keeps its map
         track = tracks.get(str(mission))
         own = aims[aims["mission"] == mission] if aims is not None else None
         path = figure_file(out_dir, f"map_{mission}")
         key = content_key(path.name, rows, track if track is not None else "no track",
                           own if own is not None else "no aims", [(m.name, m.color) for m in aiming.methods()])
-        paths.append(keyed(path, key, lambda: mission_map(rows, track, own), DPI))
+        jobs.append((path, key, "map", (rows, track, own)))
     key = content_key("deployment", replay_df)
-    paths.append(keyed(figure_file(out_dir, "histograms"), key, lambda: histograms(replay_df), DPI))
-    paths.append(keyed(figure_file(out_dir, "surfacing_error"), key, lambda: surfacing_error(replay_df), DPI))
-    paths.append(keyed(figure_file(out_dir, "dr_error"), key, lambda: dr_error_figure(replay_df), DPI))
-    return paths
+    jobs += [(figure_file(out_dir, name), key, name, (replay_df,)) for name in ("histograms", "surfacing_error", "dr_error")]
+    stale = [job for job in jobs if not up_to_date(job[0], job[1])]
+    if fan_out is None:
+        for job in stale:
+            draw_keyed(*job)
+    else:
+        fan_out(draw_keyed, stale)
+    return [job[0] for job in jobs]

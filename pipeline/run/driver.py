@@ -151,7 +151,7 @@ class _DeploymentRun:
         """Run a deployment-level stage in this process unless fresh; False when it failed.
         ``announce``: its console line (one per stage; off for the second half of a stage)."""
         t0 = time.perf_counter()
-        ctx = StageContext(self.dep, None, sources)
+        ctx = StageContext(self.dep, None, sources, fan_out=self.executor.map)
         planned = self.manifest.plan(stage.name, stage.inputs(ctx), stage.params(ctx), self.hashes)
         if self.manifest.fresh(None, stage.name, planned, self.hashes, check_content=stage.check_content):
             self.summary.skipped.setdefault(stage.name, []).append(DEPLOYMENT)

@@ -183,6 +183,24 @@ class Executor:
             return [_Deferred(fn, calls[0])]
         return [self.submit(fn, *args) for args in calls]
 
+    def map(self, fn: Callable, calls: Iterable[tuple]) -> list:
+        """``[fn(*args) for args in calls]``, in that order, the calls spread over the workers of
+        a dask cluster already running (``local`` once started, ``tcp://``); in this process
+        otherwise (``sync``; ``threads``, since what a deployment stage fans out, matplotlib
+        figures, is not thread-safe; a ``local`` cluster not started for so little). The first
+        failure is raised."""
+        calls = list(calls)
+        if self._client is None or len(calls) < 2:
+            return [fn(*args) for args in calls]
+        futures = [self._client.submit(fn, *args, pure=False) for args in calls]
+        order = {id(f): i for i, f in enumerate(futures)}
+        results: list = [None] * len(calls)
+        for f in self.as_completed(futures):
+            value = f.result()  # a lost task (no worker left) raises, saying so
+            results[order[id(f)]] = value
+            f.release()
+        return results
+
     def as_completed(self, futures: Iterable) -> Iterator:
         """The futures in the order they finish (in-process ones: in order, each run when reached).
         On a dask cluster the wait polls every :data:`POLL_S`; when the cluster has had no worker

@@ -29,14 +29,24 @@ if TYPE_CHECKING:
     from pipeline.run.catalog import Deployment
 
 
+def serial_map(fn: Callable, calls: list[tuple]) -> list:
+    """``[fn(*args) for args in calls]``: :attr:`StageContext.fan_out` without workers."""
+    return [fn(*args) for args in calls]
+
+
 @dataclass(frozen=True)
 class StageContext:
     """What one run of a stage is about: the deployment, the mission (None for a deployment-level
-    run) and the archive files it reads (ingest's sources; empty for the other stages)."""
+    run) and the archive files it reads (ingest's sources; empty for the other stages).
+    ``fan_out(fn, calls)`` returns ``[fn(*args) for args in calls]``: a deployment-level stage
+    (run in the driver) hands independent pieces of its work to it, which the driver spreads
+    over the run's workers (:meth:`pipeline.run.executor.Executor.map`; in this process when
+    there are none); ``fn`` and its arguments must pickle."""
 
     dep: Deployment
     mission: str | None = None
     sources: tuple[Path, ...] = ()
+    fan_out: Callable[[Callable, list[tuple]], list] = field(default=serial_map, compare=False, repr=False)
 
     @property
     def layout(self) -> DeploymentLayout:

@@ -274,7 +274,7 @@ def _has_replays(ctx: StageContext) -> bool:
 def _report(ctx: StageContext) -> StageResult:
     from pipeline.reports import report
 
-    report(ctx.dep.deployment_dir, ctx.dep.replay.ukf, ctx.dep.report)
+    report(ctx.dep.deployment_dir, ctx.dep.replay.ukf, ctx.dep.report, fan_out=ctx.fan_out)
     return StageResult(tuple(files_under(ctx.layout.reports_dir)))
 
 

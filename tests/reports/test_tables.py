@@ -164,3 +164,32 @@ def test_report_redraws_only_the_figures_whose_inputs_changed(tmp_path):
     after = {p.name: p.stat().st_mtime_ns for p in figs.glob("*.png")}
     redrawn = {n for n in after if after[n] != before[n]}
     assert redrawn == {"map_g-2016-260-1.png", "histograms.png", "surfacing_error.png", "dr_error.png"}
+
+
+def test_figures_fanned_out_to_dask_workers_are_those_drawn_here(tmp_path):
+    # the run's driver hands the report's figures to its workers (StageContext.fan_out)
+    from PIL import Image
+
+    from pipeline.run.executor import Executor
+
+    df = _replay_rows()
+    here, there = tmp_path / "here", tmp_path / "there"
+    for dep in (here, there):
+        for mission, part in df.groupby("mission"):
+            write_table(part, dep / "replay" / f"{mission}.parquet", REPLAY.schema)
+    report(here)
+    with Executor("local", 2) as ex:
+        ex.submit(abs, -1).result()  # the cluster runs, as after a run's mission stages
+        calls = []
+
+        def fan_out(fn, jobs):
+            calls.append(len(jobs))
+            return ex.map(fn, jobs)
+
+        report(there, fan_out=fan_out)
+    assert calls == [5]  # two maps, the histograms, the surfacing and DR errors
+    pngs = sorted(p.name for p in (here / "reports" / "figures").glob("*.png"))
+    assert pngs == sorted(p.name for p in (there / "reports" / "figures").glob("*.png"))
+    for name in pngs:
+        a, b = (Image.open(d / "reports" / "figures" / name) for d in (here, there))
+        assert np.array_equal(np.asarray(a), np.asarray(b)), name
