@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import pandas as pd
@@ -20,7 +21,7 @@ __all__ = ["report", "tables"]
 
 
 def report(deployment_dir: Path, noise: UkfNoise = UkfNoise(), params: ReportParams = ReportParams(),
-           fan_out=None) -> list[Path]:
+           fan_out: Callable[[Callable, list[tuple]], list] | None = None) -> list[Path]:
     """Tables and figures of every replayed mission of a deployment.
 
     Reads ``DIR/<dep>/replay/<mission>.parquet`` (+ ``tracks/<mission>.parquet``, ``aims/``), writes

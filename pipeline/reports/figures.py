@@ -5,7 +5,9 @@ segment length. Every title says "(synthetic)" when the ocean input was."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -213,22 +215,28 @@ def surfacing_error(replay_df: pd.DataFrame):
     return fig
 
 
-#: the figures :func:`figures` draws, by name (a fanned-out job names its figure)
-DRAW = {"map": mission_map, "histograms": histograms, "surfacing_error": surfacing_error,
-        "dr_error": dr_error_figure}
-
-
-def draw_keyed(path: Path, key: str, name: str, args: tuple) -> Path:
-    """:func:`pipeline.reports.png.keyed` of figure ``DRAW[name](*args)`` (one job of :func:`figures`)."""
-    return keyed(path, key, lambda: DRAW[name](*args), DPI)
+def draw_keyed(path: Path, key: str, draw: Callable[..., Any], args: tuple) -> Path:
+    """:func:`pipeline.reports.png.keyed` of figure ``draw(*args)`` (one job of :func:`figures`)."""
+    return keyed(path, key, lambda: draw(*args), DPI)
 
 
 def figures(replay_df: pd.DataFrame, tracks: dict[str, pd.DataFrame], out_dir: Path,
-            aims: pd.DataFrame | None = None, fan_out=None) -> list[Path]:
+            aims: pd.DataFrame | None = None, fan_out: Callable[[Callable, list[tuple]], list] | None = None
+            ) -> list[Path]:
     """Write ``map_<mission>.png`` (with the aim points of every registered method that has
     ``aims`` rows, AIMS), ``histograms.png``, ``surfacing_error.png`` and ``dr_error.png`` into
-    ``out_dir``. The figures not up to date are drawn by ``fan_out(draw_keyed, jobs)`` (the
-    run's workers, :attr:`pipeline.run.registry.StageContext.fan_out`; default: here, in turn)."""
+    ``out_dir``; returns their paths.
+
+    Parameters
+    ----------
+    replay_df, tracks, aims : pandas.DataFrame
+        The deployment's REPLAY rows, TRACKS by mission, AIMS rows (or None).
+    out_dir : Path
+        The figures folder.
+    fan_out : callable, optional
+        ``fan_out(draw_keyed, jobs)`` draws the figures not up to date (the run hands its
+        workers', :attr:`pipeline.run.registry.StageContext.fan_out`); default: here, in turn.
+    """
     out_dir = Path(out_dir)
     jobs = []
     for mission, rows in replay_df.groupby("mission", sort=True):  # an unchanged mission keeps its map
@@ -237,9 +245,11 @@ def figures(replay_df: pd.DataFrame, tracks: dict[str, pd.DataFrame], out_dir: P
         path = figure_file(out_dir, f"map_{mission}")
         key = content_key(path.name, rows, track if track is not None else "no track",
                           own if own is not None else "no aims", [(m.name, m.color) for m in aiming.methods()])
-        jobs.append((path, key, "map", (rows, track, own)))
+        jobs.append((path, key, mission_map, (rows, track, own)))
     key = content_key("deployment", replay_df)
-    jobs += [(figure_file(out_dir, name), key, name, (replay_df,)) for name in ("histograms", "surfacing_error", "dr_error")]
+    jobs += [(figure_file(out_dir, name), key, draw, (replay_df,))
+             for name, draw in (("histograms", histograms), ("surfacing_error", surfacing_error),
+                                ("dr_error", dr_error_figure))]
     stale = [job for job in jobs if not up_to_date(job[0], job[1])]
     if fan_out is None:
         for job in stale:

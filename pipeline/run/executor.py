@@ -184,21 +184,28 @@ class Executor:
         return [self.submit(fn, *args) for args in calls]
 
     def map(self, fn: Callable, calls: Iterable[tuple]) -> list:
-        """``[fn(*args) for args in calls]``, in that order, the calls spread over the workers of
-        a dask cluster already running (``local`` once started, ``tcp://``); in this process
-        otherwise (``sync``; ``threads``, since what a deployment stage fans out, matplotlib
-        figures, is not thread-safe; a ``local`` cluster not started for so little). The first
-        failure is raised."""
+        """``[fn(*args) for args in calls]``, the calls spread over the workers of a dask cluster
+        this executor has running (``local`` once a mission stage started it, ``tcp://`` once
+        connected); in this process otherwise (``sync``; ``threads``, since what a deployment
+        stage fans out, matplotlib figures, is not thread-safe; no cluster started for so
+        little). Returns the results in the order of ``calls``; when calls fail, the first
+        failure is raised after every call came back."""
         calls = list(calls)
         if self._client is None or len(calls) < 2:
             return [fn(*args) for args in calls]
         futures = [self._client.submit(fn, *args, pure=False) for args in calls]
         order = {id(f): i for i, f in enumerate(futures)}
         results: list = [None] * len(calls)
-        for f in self.as_completed(futures):
-            value = f.result()  # a lost task (no worker left) raises, saying so
-            results[order[id(f)]] = value
-            f.release()
+        errors: list[Exception] = []
+        for f in self.as_completed(futures):  # every one waited for (a lost cluster is then closed)
+            try:
+                results[order[id(f)]] = f.result()
+            except Exception as exc:  # a failed or lost task (no worker left): raised once all are back
+                errors.append(exc)
+            if hasattr(f, "release"):
+                f.release()
+        if errors:
+            raise errors[0]
         return results
 
     def as_completed(self, futures: Iterable) -> Iterator:

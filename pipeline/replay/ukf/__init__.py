@@ -163,8 +163,9 @@ def _node_series(su: model.FilterSetup, flight: tuple, k: np.ndarray, pitch_rad:
         have = [_NODES.get(key) for key in keys]
         state = [_NODE_STATES.get(key) for key in keys]
     disk = store.folder()
+    on_disk = [(*key, DEPTH_NODE_RATIO) for key in keys]  # the node's depth is DEPTH_NODE_RATIO**k
     if disk is not None:
-        for i, key in enumerate(keys):
+        for i, key in enumerate(on_disk):
             if have[i] is None or have[i].shape[0] <= need[i]:
                 stored = store.load(disk, key, fast.STATE_SIZE)
                 if stored is not None and (have[i] is None or stored[0].shape[0] > have[i].shape[0]):
@@ -181,7 +182,7 @@ def _node_series(su: model.FilterSetup, flight: tuple, k: np.ndarray, pitch_rad:
             have[i] = r if not start[row, 0] else np.concatenate([have[i], r[1:]])
             state[i] = ends[row]
             if disk is not None:
-                store.save(disk, keys[i], have[i], state[i])
+                store.save(disk, on_disk[i], have[i], state[i])
     with _NODES_LOCK:
         for key, h, st in zip(keys, have, state):
             if h.nbytes <= NODE_CACHE_BYTES:
