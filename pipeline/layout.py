@@ -87,6 +87,12 @@ def ukf_cache_dir(output_root: Path) -> Path:
     return Path(output_root) / "_cache" / "ukf"
 
 
+def ukf_node_file(folder: Path, key_digest: str) -> Path:
+    """One depth node in a code version's folder of the UKF node store (:func:`ukf_cache_dir`,
+    :mod:`pipeline.replay.ukf.store`): ``<key digest>.npz``."""
+    return Path(folder) / f"{key_digest}.npz"
+
+
 def files_under(folder: Path, pattern: str = "*") -> list[Path]:
     """Every file matching ``pattern`` under ``folder``, recursively (hidden ones left out), sorted."""
     return sorted(p for p in Path(folder).rglob(pattern) if p.is_file() and not p.name.startswith("."))
@@ -265,4 +271,4 @@ class DeploymentLayout:
 
 __all__ = ["DeploymentLayout", "INGEST_PARTS", "PARTITIONED", "REPLAYS_DIR", "REPORT_TABLE_FORMATS", "UNASSIGNED",
            "dac_current_file", "figure_file", "files_under", "ocean_cache_dir", "og1_file", "report_table_file",
-           "ukf_cache_dir"]
+           "ukf_cache_dir", "ukf_node_file"]

@@ -31,6 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pipeline.layout import ukf_node_file
 from pipeline.log import get_logger
 
 log = get_logger(__name__)
@@ -85,7 +86,7 @@ def _folder(where: Path) -> Path:
 
 def path_of(where: Path, key: tuple) -> Path:
     """The file of node ``key`` in the store ``where``."""
-    return _folder(Path(where)) / f"{hashlib.sha256(repr(key).encode()).hexdigest()[:40]}.npz"
+    return ukf_node_file(_folder(Path(where)), hashlib.sha256(repr(key).encode()).hexdigest()[:40])
 
 
 def load(where: Path, key: tuple, state_size: int) -> tuple[np.ndarray, np.ndarray] | None:
