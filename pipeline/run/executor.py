@@ -34,6 +34,7 @@ import dask
 
 from pipeline.errors import ConfigError, PipelineError
 from pipeline.log import PROGRESS_TOPIC, adopt, console, get_logger
+from pipeline.run.registry import serial_map
 
 log = get_logger(__name__)
 SCHEDULERS = ("sync", "threads", "local")
@@ -192,7 +193,7 @@ class Executor:
         failure is raised after every call came back."""
         calls = list(calls)
         if self._client is None or len(calls) < 2:
-            return [fn(*args) for args in calls]
+            return serial_map(fn, calls)
         futures = [self._client.submit(fn, *args, pure=False) for args in calls]
         order = {id(f): i for i, f in enumerate(futures)}
         results: list = [None] * len(calls)

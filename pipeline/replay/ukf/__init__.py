@@ -163,7 +163,8 @@ def _node_series(su: model.FilterSetup, flight: tuple, k: np.ndarray, pitch_rad:
         have = [_NODES.get(key) for key in keys]
         state = [_NODE_STATES.get(key) for key in keys]
     disk = store.folder()
-    on_disk = [(*key, DEPTH_NODE_RATIO) for key in keys]  # the node's depth is DEPTH_NODE_RATIO**k
+    # on disk the key also holds DEPTH_NODE_RATIO: a node's depth is DEPTH_NODE_RATIO**k
+    on_disk = [(*key, DEPTH_NODE_RATIO) for key in keys] if disk is not None else []
     if disk is not None:
         for i, key in enumerate(on_disk):
             if have[i] is None or have[i].shape[0] <= need[i]:
