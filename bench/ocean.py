@@ -1,5 +1,5 @@
 """Ocean sampling: 100,000 along-path samples on txla_full_grid.nc (300 x 191 rho points, 30
-levels, two snapshots): ours (k-d tree + local bilinear inverse, s-levels per column), after open,
+levels, two snapshots): ours (compiled cell walk + local bilinear inverse, s-levels per column), after open,
 against two baselines on the same points in the same run. Both start the straightforward way:
 destagger, rotate and compute every level's depth with xarray on the whole grid. Then
 

@@ -1,9 +1,9 @@
 """The one sampler behind every file reader: currents on a 2-D (curvilinear or rectilinear) grid
 of rho points, in snapshots, with s-coordinate levels (ROMS), fixed depth levels, or none.
 
-Sampling is vectorised: k-d tree + local bilinear inverse horizontally (at constant s or at a
-fixed level), linear in depth within the column at the point, linear in time between the two
-snapshots around each time. Points on land, outside the grid, outside the time span or below the
+Sampling is vectorised: a compiled cell walk + local bilinear inverse horizontally (at constant s
+or at a fixed level), linear in depth within the column at the point, linear in time between the
+two snapshots around each time. Points on land, outside the grid, outside the time span or below the
 bottom get NaN and a reason code; nothing is clamped or extrapolated. Above the shallowest level
 (and, in ROMS, between the deepest rho level and the bottom) the current of the nearest level is
 used: those half-cells are inside the model and that is the model's value there. A fetched subset

@@ -1,25 +1,128 @@
-"""Horizontal lookup on curvilinear grids: a k-d tree on the rho points plus a local inverse of
+"""Horizontal lookup on curvilinear grids: a compiled walk over the cells plus a local inverse of
 the bilinear cell mapping (exact for the bilinear interpolant, no triangulation).
 
 ``CurvilinearGrid.locate`` finds, for every query point, the grid cell (j, i)-(j+1, i+1) that
 contains it and the fractional position (fy, fx) in [0, 1]^2 inside it (the bilinear weights
 of its corners). Points outside every cell are reported, never clamped.
+
+How. Each point starts in the cell of its pixel in a lookup raster over the grid's bounding box
+(the cell of the grid node nearest the pixel's centre, from a k-d tree, built once per grid). The
+bilinear map of that cell is inverted by Newton's method; while the point falls outside the cell,
+the walk steps towards it (by the cells the inverse overshoots) and inverts again; a point on the
+shared edge of two cells goes to the lower one. A point the walk
+cannot place within :data:`_WALK_STEPS` cells (it reached the grid's edge, or a cell so skewed that
+the walk circles) is tried in the cells around its nearest grid node, as a last resort; a point no
+cell contains is outside.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 from scipy.spatial import cKDTree
 
 from pipeline import geo
 
 _NEWTON_STEPS = 5
 _EPS = 1e-9
+#: cells a point may walk from its raster cell before the nearest-node fallback takes it
+_WALK_STEPS = 64
+#: raster pixels per grid node (per axis, of the bounding box), at most _RASTER_MAX pixels
+_RASTER_PER_NODE = 2
+_RASTER_MAX = 4_000_000
 
 
 def _unit_xyz(lat_deg: np.ndarray, lon_deg: np.ndarray) -> np.ndarray:
     la, lo = np.deg2rad(lat_deg), np.deg2rad(lon_deg)
     return np.stack([np.cos(la) * np.cos(lo), np.cos(la) * np.sin(lo), np.sin(la)], axis=-1)
+
+
+@njit(cache=True)
+def _invert_cell(flat_lat, flat_lon, nx, cj, ci, qlat, qlon, coslat):
+    """Newton inverse (s, t) of the bilinear map of cell (cj, ci) at one point, in a local plane
+    (east = dlon * cos(lat), north = dlat, in degrees) centred on the point; s, t kept in [-2, 3]."""
+    k = cj * nx + ci
+    x00, y00 = (flat_lon[k] - qlon) * coslat, flat_lat[k] - qlat
+    x10, y10 = (flat_lon[k + 1] - qlon) * coslat, flat_lat[k + 1] - qlat
+    x01, y01 = (flat_lon[k + nx] - qlon) * coslat, flat_lat[k + nx] - qlat
+    x11, y11 = (flat_lon[k + nx + 1] - qlon) * coslat, flat_lat[k + nx + 1] - qlat
+    s = 0.5
+    t = 0.5
+    for _ in range(_NEWTON_STEPS):
+        a, b = 1 - s, 1 - t
+        fx_ = b * (a * x00 + s * x10) + t * (a * x01 + s * x11)
+        fy_ = b * (a * y00 + s * y10) + t * (a * y01 + s * y11)
+        dxs = b * (x10 - x00) + t * (x11 - x01)
+        dys = b * (y10 - y00) + t * (y11 - y01)
+        dxt = a * (x01 - x00) + s * (x11 - x10)
+        dyt = a * (y01 - y00) + s * (y11 - y10)
+        det = dxs * dyt - dxt * dys
+        if not abs(det) > 1e-30:
+            det = 1e-30
+        s_new = s - (dyt * fx_ - dxt * fy_) / det
+        t = t - (-dys * fx_ + dxs * fy_) / det
+        s = s_new
+        s = -2.0 if s < -2.0 else (3.0 if s > 3.0 else s)
+        t = -2.0 if t < -2.0 else (3.0 if t > 3.0 else t)
+    return s, t
+
+
+@njit(cache=True)
+def _inside(x):
+    return x >= -_EPS and x <= 1 + _EPS
+
+
+@njit(cache=True)
+def _lower_tie(flat_lat, flat_lon, nx, cj, ci, s, t, qlat, qlon, coslat):
+    """A point on the lower edge of its cell (within _EPS; a grid node, say) is given to the cell
+    below it when that cell contains it too: ties go to the lower index, whatever cell the walk
+    reached first."""
+    if s < _EPS and ci > 0:
+        s2, t2 = _invert_cell(flat_lat, flat_lon, nx, cj, ci - 1, qlat, qlon, coslat)
+        if _inside(s2) and _inside(t2):
+            ci, s, t = ci - 1, s2, t2
+    if t < _EPS and cj > 0:
+        s2, t2 = _invert_cell(flat_lat, flat_lon, nx, cj - 1, ci, qlat, qlon, coslat)
+        if _inside(s2) and _inside(t2):
+            cj, s, t = cj - 1, s2, t2
+    return cj, ci, s, t
+
+
+@njit(cache=True)
+def _walk(qlat, qlon, coslat, flat_lat, flat_lon, ny, nx, raster, lat0, lon0, dlat, dlon, j, i, fy, fx, found):
+    """Locate every point by walking from its raster cell (outputs written in place)."""
+    nyr, nxr = raster.shape
+    for p in range(qlat.size):
+        py = min(max(int((qlat[p] - lat0) / dlat), 0), nyr - 1)
+        px = min(max(int((qlon[p] - lon0) / dlon), 0), nxr - 1)
+        cell = raster[py, px]
+        cj, ci = cell // (nx - 1), cell % (nx - 1)
+        for _ in range(_WALK_STEPS):
+            s, t = _invert_cell(flat_lat, flat_lon, nx, cj, ci, qlat[p], qlon[p], coslat[p])
+            if _inside(s) and _inside(t):
+                cj, ci, s, t = _lower_tie(flat_lat, flat_lon, nx, cj, ci, s, t, qlat[p], qlon[p], coslat[p])
+                j[p], i[p], fx[p], fy[p], found[p] = cj, ci, min(max(s, 0.0), 1.0), min(max(t, 0.0), 1.0), True
+                break
+            di = int(np.floor(s)) if not _inside(s) else 0
+            dj = int(np.floor(t)) if not _inside(t) else 0
+            nj, ni = min(max(cj + dj, 0), ny - 2), min(max(ci + di, 0), nx - 2)
+            if nj == cj and ni == ci:
+                break  # against the grid's edge
+            cj, ci = nj, ni
+
+
+@njit(cache=True)
+def _around_node(qlat, qlon, coslat, flat_lat, flat_lon, ny, nx, node, j, i, fy, fx, found):
+    """The last resort for the points the walk left: the first of the four cells around each
+    point's nearest node (``node``) that contains it."""
+    for p in range(qlat.size):
+        jn, in_ = node[p] // nx, node[p] % nx
+        for dj, di in ((0, 0), (0, -1), (-1, 0), (-1, -1)):
+            cj, ci = min(max(jn + dj, 0), ny - 2), min(max(in_ + di, 0), nx - 2)
+            s, t = _invert_cell(flat_lat, flat_lon, nx, cj, ci, qlat[p], qlon[p], coslat[p])
+            if _inside(s) and _inside(t):
+                j[p], i[p], fx[p], fy[p], found[p] = cj, ci, min(max(s, 0.0), 1.0), min(max(t, 0.0), 1.0), True
+                break
 
 
 class CurvilinearGrid:
@@ -43,6 +146,28 @@ class CurvilinearGrid:
         self._lon_ref = float(self.lon.flat[self.lon.size // 2])
         self._flat_lat = self.lat.ravel()
         self._flat_lon = (self._lon_ref + geo.wrap180(self.lon - self._lon_ref)).ravel()
+        self._raster: tuple | None = None
+
+    def _lookup(self) -> tuple:
+        """The lookup raster (built at the first locate): each pixel of the bounding box holds the
+        cell (flat index over the (ny-1, nx-1) cells) of the grid node nearest its centre."""
+        if self._raster is None:
+            ny, nx = self.shape
+            lat0, lon0 = np.nanmin(self._flat_lat), np.nanmin(self._flat_lon)
+            span_lat = max(np.nanmax(self._flat_lat) - lat0, 1e-9)
+            span_lon = max(np.nanmax(self._flat_lon) - lon0, 1e-9)
+            nyr, nxr = _RASTER_PER_NODE * ny, _RASTER_PER_NODE * nx
+            shrink = max(1.0, np.sqrt(nyr * nxr / _RASTER_MAX))
+            nyr, nxr = max(int(nyr / shrink), 1), max(int(nxr / shrink), 1)
+            dlat, dlon = span_lat / nyr, span_lon / nxr
+            clat, clon = np.meshgrid(lat0 + (np.arange(nyr) + 0.5) * dlat, lon0 + (np.arange(nxr) + 0.5) * dlon,
+                                     indexing="ij")
+            _, near = self._tree.query(_unit_xyz(clat.ravel(), clon.ravel()), k=1, workers=1)
+            jn, in_ = np.divmod(near, nx)
+            cell = np.minimum(jn, ny - 2) * (nx - 1) + np.minimum(in_, nx - 2)
+            self._raster = (cell.reshape(nyr, nxr).astype(np.int64), float(lat0), float(lon0), float(dlat),
+                            float(dlon))
+        return self._raster
 
     def locate(self, lat_deg: np.ndarray, lon_deg: np.ndarray):
         """Cells containing the points.
@@ -67,76 +192,23 @@ class CurvilinearGrid:
             return j, i, fy, fx, inside
         idx = np.flatnonzero(finite)
         qlat, qlon = lat[idx], self._lon_ref + geo.wrap180(lon[idx] - self._lon_ref)
-        _, near = self._tree.query(_unit_xyz(qlat, qlon), k=1, workers=1)
-        jn, in_ = np.divmod(near, nx)
-        # first guess: the cell on the side of the nearest node the point lies (projection on
-        # the grid lines through the node); the four cells around the node for the rest
-        cj, ci = self._guess_cell(jn, in_, qlat, qlon)
-        s, t, ok = self._invert(cj[:, None], ci[:, None], qlat[:, None], qlon[:, None])
-        s, t, ok = s[:, 0], t[:, 0], ok[:, 0]
-        redo = np.flatnonzero(~ok)
-        if redo.size:
-            rj = np.clip(jn[redo, None] + np.array([0, 0, -1, -1]), 0, ny - 2)
-            ri = np.clip(in_[redo, None] + np.array([0, -1, 0, -1]), 0, nx - 2)
-            rs, rt, rok = self._invert(rj, ri, qlat[redo, None], qlon[redo, None])
-            first = np.argmax(rok, axis=1)
-            rows = np.arange(redo.size)
-            cj[redo], ci[redo] = rj[rows, first], ri[rows, first]
-            s[redo], t[redo], ok[redo] = rs[rows, first], rt[rows, first], rok[rows, first]
+        coslat = np.cos(np.deg2rad(qlat))
+        cj, ci = np.zeros(idx.size, np.intp), np.zeros(idx.size, np.intp)
+        s, t = np.zeros(idx.size), np.zeros(idx.size)
+        ok = np.zeros(idx.size, bool)
+        _walk(qlat, qlon, coslat, self._flat_lat, self._flat_lon, ny, nx, *self._lookup(), cj, ci, t, s, ok)
+        left = np.flatnonzero(~ok)
+        if left.size:
+            _, near = self._tree.query(_unit_xyz(qlat[left], qlon[left]), k=1, workers=1)
+            rest = [np.zeros(left.size, a.dtype) for a in (cj, ci, t, s, ok)]
+            _around_node(qlat[left], qlon[left], coslat[left], self._flat_lat, self._flat_lon, ny, nx,
+                         near.astype(np.int64), *rest)
+            for out, part in zip((cj, ci, t, s, ok), rest):
+                out[left] = part
         j[idx], i[idx] = cj, ci
-        fx[idx], fy[idx] = np.clip(s, 0, 1), np.clip(t, 0, 1)
+        fx[idx], fy[idx] = s, t
         inside[idx] = ok
         return j, i, fy, fx, inside
-
-    def _guess_cell(self, jn, in_, qlat, qlon):
-        ny, nx = self.shape
-        coslat = np.cos(np.deg2rad(qlat))
-        node = jn * nx + in_
-        lat_n, lon_n = self._flat_lat.take(node), self._flat_lon.take(node)
-        dx = (qlon - lon_n) * coslat
-        dy = qlat - lat_n
-
-        def side(jo, io):  # is the point on the side of neighbour (jo, io)?
-            other = jo * nx + io
-            ex = (self._flat_lon.take(other) - lon_n) * coslat
-            ey = self._flat_lat.take(other) - lat_n
-            return dx * ex + dy * ey > 0
-
-        ip = np.minimum(in_ + 1, nx - 1)
-        jp = np.minimum(jn + 1, ny - 1)
-        ci = np.where(side(jn, ip) | (in_ == 0), in_, in_ - 1)
-        cj = np.where(side(jp, in_) | (jn == 0), jn, jn - 1)
-        return np.clip(cj, 0, ny - 2), np.clip(ci, 0, nx - 2)
-
-    def _invert(self, cj, ci, qlat, qlon):
-        """Newton inverse of the bilinear map of cells (cj, ci) at the query points, in a local
-        plane (east = dlon * cos(lat), north = dlat, in degrees) centred on each point."""
-        coslat = np.cos(np.deg2rad(qlat))
-        nx = self.shape[1]
-        base = cj * nx + ci
-
-        def corner(dj, di):
-            k = base + (dj * nx + di)
-            return (self._flat_lon.take(k) - qlon) * coslat, self._flat_lat.take(k) - qlat
-
-        (x00, y00), (x10, y10), (x01, y01), (x11, y11) = corner(0, 0), corner(0, 1), corner(1, 0), corner(1, 1)
-        s = np.full(cj.shape, 0.5)
-        t = np.full(cj.shape, 0.5)
-        for _ in range(_NEWTON_STEPS):
-            a, b = 1 - s, 1 - t
-            fx_ = b * (a * x00 + s * x10) + t * (a * x01 + s * x11)
-            fy_ = b * (a * y00 + s * y10) + t * (a * y01 + s * y11)
-            dxs = b * (x10 - x00) + t * (x11 - x01)
-            dys = b * (y10 - y00) + t * (y11 - y01)
-            dxt = a * (x01 - x00) + s * (x11 - x10)
-            dyt = a * (y01 - y00) + s * (y11 - y10)
-            det = dxs * dyt - dxt * dys
-            det = np.where(np.abs(det) > 1e-30, det, 1e-30)
-            s = s - (dyt * fx_ - dxt * fy_) / det
-            t = t - (-dys * fx_ + dxs * fy_) / det
-            s, t = np.clip(s, -2, 3), np.clip(t, -2, 3)
-        ok = (s >= -_EPS) & (s <= 1 + _EPS) & (t >= -_EPS) & (t <= 1 + _EPS)
-        return s, t, ok
 
 
 def corners_all(mask: np.ndarray, j, i) -> np.ndarray:
