@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from numba import njit
 
 import xarray as xr
 
@@ -234,18 +235,36 @@ class GriddedReader:
             flat = a3.ravel()
             return sum(flat.take(in_snap + c) * wc for c, wc in zip(corners, wts))
 
-        def at_level(a4, lev):
-            flat = a4.ravel()
-            off = in_snap * a4.shape[1] + lev * (ny * nx)
-            return sum(flat.take(off + c) * wc for c, wc in zip(corners, wts))
-
         found = self.vertical.bracket(depth, horiz, lambda: horiz_q(zeta_all))
         if found is None:
             return horiz_q(east), horiz_q(north), np.full(j.size, OK, np.int8)
         lo, hi, wz, below, cut = found
-        out = []
-        for a4 in (east, north):
-            a_lo, a_hi = at_level(a4, lo), at_level(a4, hi)
-            out.append(a_lo + wz * (a_hi - a_lo))
+        u, v = np.empty(j.size), np.empty(j.size)
+        _between_levels(east, north, q, lo, hi, wz, j, i, fy, fx, u, v)
         why = np.where(below, BELOW_BOTTOM, np.where(cut, OUTSIDE_DEPTH, OK)).astype(np.int8)
-        return out[0], out[1], why
+        return u, v, why
+
+
+@njit(cache=True)
+def _corners(a4, q, lev, j, i, w00, w01, w10, w11):
+    """Bilinear value of the (snapshot, level, eta, xi) array ``a4`` in cell (j, i)."""
+    acc = 0.0
+    acc += a4[q, lev, j, i] * w00
+    acc += a4[q, lev, j, i + 1] * w01
+    acc += a4[q, lev, j + 1, i] * w10
+    acc += a4[q, lev, j + 1, i + 1] * w11
+    return acc
+
+
+@njit(cache=True)
+def _between_levels(east, north, q, lo, hi, wz, j, i, fy, fx, u, v):
+    """East/north currents at the points: bilinear in their cells at the levels ``lo`` and
+    ``hi`` of their snapshots ``q``, linear between the two with the weight ``wz`` of ``hi``
+    (written into ``u``/``v``)."""
+    for p in range(q.size):
+        w00, w01 = (1 - fy[p]) * (1 - fx[p]), (1 - fy[p]) * fx[p]
+        w10, w11 = fy[p] * (1 - fx[p]), fy[p] * fx[p]
+        for a4, out in ((east, u), (north, v)):
+            a_lo = _corners(a4, q[p], lo[p], j[p], i[p], w00, w01, w10, w11)
+            a_hi = _corners(a4, q[p], hi[p], j[p], i[p], w00, w01, w10, w11)
+            out[p] = a_lo + wz[p] * (a_hi - a_lo)

@@ -21,6 +21,7 @@ from typing import Any
 import cftime
 import numpy as np
 import xarray as xr
+from numba import njit
 
 from pipeline import geo
 from pipeline.errors import OceanDataError
@@ -161,6 +162,47 @@ def _mask(ds: xr.Dataset, name: str, fallback: np.ndarray) -> np.ndarray:
     return fallback
 
 
+@njit(cache=True)
+def _rho_currents(u, v, u_scale, v_scale, mask_u, mask_v, cos_a, sin_a, east, north):
+    """One pass over the layers (leading axis) of the C-grid faces u (ny, nx-1) and v (ny-1, nx):
+    scaled, land faces 0, averaged to the rho points inside the outer ring (NaN on it) and
+    rotated by the grid angle into ``east``/``north`` (ny, nx); float32 throughout, the same
+    operations in the same order as the whole-array numpy form, so the same bits."""
+    half = np.float32(0.5)
+    zero = np.float32(0.0)
+    nan = np.float32(np.nan)
+    n_layers, ny, nx = east.shape
+    for layer in range(n_layers):
+        for j in range(ny):
+            for i in range(nx):
+                if i == 0 or i == nx - 1:
+                    ur = nan
+                else:
+                    a = u[layer, j, i - 1] * u_scale if mask_u[j, i - 1] else zero
+                    b = u[layer, j, i] * u_scale if mask_u[j, i] else zero
+                    ur = half * (a + b)
+                if j == 0 or j == ny - 1:
+                    vr = nan
+                else:
+                    a = v[layer, j - 1, i] * v_scale if mask_v[j - 1, i] else zero
+                    b = v[layer, j, i] * v_scale if mask_v[j, i] else zero
+                    vr = half * (a + b)
+                east[layer, j, i] = ur * cos_a[j, i] - vr * sin_a[j, i]
+                north[layer, j, i] = ur * sin_a[j, i] + vr * cos_a[j, i]
+
+
+def _east_north(u, v, u_scale, v_scale, mask_u, mask_v, cos_a, sin_a) -> tuple[np.ndarray, np.ndarray]:
+    """East/north currents (m/s, float32) at the rho points from u (..., ny, nx-1) and v
+    (..., ny-1, nx) on the C-grid (:func:`_rho_currents` over every leading index)."""
+    ny, nx = cos_a.shape
+    lead = u.shape[:-2]
+    east, north = np.empty(lead + (ny, nx), np.float32), np.empty(lead + (ny, nx), np.float32)
+    _rho_currents(np.ascontiguousarray(u).reshape(-1, ny, nx - 1), np.ascontiguousarray(v).reshape(-1, ny - 1, nx),
+                  np.float32(u_scale), np.float32(v_scale), mask_u, mask_v, cos_a, sin_a,
+                  east.reshape(-1, ny, nx), north.reshape(-1, ny, nx))
+    return east, north
+
+
 def open_roms(ds: xr.Dataset, name: str, options: dict | None = None) -> GriddedReader:
     """A reader over a native ROMS dataset (opened with ``decode_times=False`` or not).
 
@@ -220,13 +262,9 @@ def open_roms(ds: xr.Dataset, name: str, options: dict | None = None) -> Gridded
     def load(k0: int, k1: int) -> list[Snapshot]:
         sl = {time_dim: slice(k0, k1)}
         # float32 (the files' precision) keeps the cache and the reads small
-        u = np.where(mask_u, np.asarray(u_var.isel(sl).values, np.float32) * u_scale, np.float32(0))
-        v = np.where(mask_v, np.asarray(v_var.isel(sl).values, np.float32) * v_scale, np.float32(0))
-        ur = np.full(u.shape[:-1] + (nx,), np.nan, np.float32)
-        vr = np.full(v.shape[:-2] + (ny, nx), np.nan, np.float32)
-        ur[..., 1:-1] = 0.5 * (u[..., :-1] + u[..., 1:])
-        vr[..., 1:-1, :] = 0.5 * (v[..., :-1, :] + v[..., 1:, :])
-        east, north = ur * cos_a - vr * sin_a, ur * sin_a + vr * cos_a
+        u = np.asarray(u_var.isel(sl).values, np.float32)
+        v = np.asarray(v_var.isel(sl).values, np.float32)
+        east, north = _east_north(u, v, u_scale, v_scale, mask_u, mask_v, cos_a, sin_a)
         zeta = (np.nan_to_num(np.asarray(ds["zeta"].isel(sl).values, float)) * water
                 if has_zeta else np.zeros((k1 - k0, ny, nx)))
         return [Snapshot(east[n], north[n], zeta[n]) for n in range(k1 - k0)]

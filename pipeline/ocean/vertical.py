@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
+from numba import njit
 
 from pipeline.errors import OceanDataError
 from pipeline.ocean.base import BELOW_BOTTOM, LAND
@@ -82,6 +83,44 @@ def z_levels(s: np.ndarray, cs: np.ndarray, h_m, zeta_m, hc_m: float, vtransform
 Bracket = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 
 
+@njit(cache=True, error_model="numpy")
+def _sigma_bracket(h, zeta, depth, s, cs, hc, vtransform, lo, hi, wz, below, deepest):
+    """:meth:`Sigma.bracket` per point, compiled (outputs written in place; ``deepest``: no rho
+    level below the point). The levels below the target are counted without forming every z:
+    z is increasing in the stretched height sh = hc s + (h - hc) C (Vtransform 1) or hc s + h C
+    (2). The operations are those of :func:`z_of`, in its order."""
+    n_lev = s.size
+    for p in range(h.size):
+        hp, zp = h[p], zeta[p]
+        target = zp - depth[p]
+        below[p] = target < -hp - 1e-9
+        if vtransform == 1:
+            st = (target - zp) / (1.0 + zp / hp)
+        else:
+            st = (target - zp) / (zp + hp) * (hc + hp)
+        above = 0
+        for k in range(n_lev):
+            sh = hc * s[k] + (hp - hc) * cs[k] if vtransform == 1 else hc * s[k] + hp * cs[k]
+            above += sh < st
+        deepest[p] = above == 0
+        a, b = min(max(above - 1, 0), n_lev - 1), min(max(above, 0), n_lev - 1)
+        lo[p], hi[p] = a, b
+        if b > a:
+            if vtransform == 1:
+                z0 = hc * s[a] + (hp - hc) * cs[a]
+                z_lo = z0 + zp * (1.0 + z0 / hp)
+                z0 = hc * s[b] + (hp - hc) * cs[b]
+                z_hi = z0 + zp * (1.0 + z0 / hp)
+            else:
+                z0 = (hc * s[a] + hp * cs[a]) / (hc + hp)
+                z_lo = zp + (zp + hp) * z0
+                z0 = (hc * s[b] + hp * cs[b]) / (hc + hp)
+                z_hi = zp + (zp + hp) * z0
+            wz[p] = (target - z_lo) / (z_hi - z_lo)
+        else:
+            wz[p] = 0.0
+
+
 class VerticalCoordinate:
     """How a gridded product places its currents in depth. One class per kind of coordinate
     (:class:`Sigma`, :class:`Levels`, :class:`Depthless`): the sampler, the coverage and fetch's
@@ -139,26 +178,18 @@ class Sigma(VerticalCoordinate):
         return z_levels(self.s, self.cs, self.h_m[j, i], zeta_m(), self.hc_m, self.vtransform)
 
     def bracket(self, depth_m, horiz, zeta_m) -> Bracket:
+        if self.vtransform not in (1, 2):
+            z_of(0.0, 0.0, 1.0, 0.0, self.hc_m, self.vtransform)  # raises the error that names the fix
         h = horiz(self.h_m)
-        zeta = zeta_m()
-        target = zeta - depth_m
-        below = target < -h - 1e-9
-        # count the levels below the target without forming every z: z is increasing in
-        # the stretched height sh = hc s + (h - hc) C (Vtransform 1) or hc s + h C (2)
-        if self.vtransform == 1:
-            st = (target - zeta) / (1.0 + zeta / h)
-            sh = self.hc_m * self.s + (h[:, None] - self.hc_m) * self.cs
-        else:
-            st = (target - zeta) / (zeta + h) * (self.hc_m + h)
-            sh = self.hc_m * self.s + h[:, None] * self.cs
-        above = (sh < st[:, None]).sum(axis=1)
-        cut = (above == 0) & self.cut_bottom  # below the subset's deepest rho level
-        n_lev = self.s.size
-        lo, hi = np.clip(above - 1, 0, n_lev - 1), np.clip(above, 0, n_lev - 1)
-        pair = np.stack([lo, hi], axis=1)
-        zz = z_of(self.s[pair], self.cs[pair], h[:, None], zeta[:, None], self.hc_m, self.vtransform)
-        z_lo, z_hi = zz[:, 0], zz[:, 1]
-        wz = np.where(hi > lo, (target - z_lo) / np.where(hi > lo, z_hi - z_lo, 1.0), 0.0)
+        zeta = np.asarray(zeta_m(), float)
+        depth = np.broadcast_to(np.asarray(depth_m, float), h.shape)
+        n = h.size
+        lo, hi = np.empty(n, np.intp), np.empty(n, np.intp)
+        wz, below, deepest = np.empty(n), np.empty(n, bool), np.empty(n, bool)
+        _sigma_bracket(np.ascontiguousarray(h), np.ascontiguousarray(zeta), np.ascontiguousarray(depth),
+                       np.asarray(self.s, float), np.asarray(self.cs, float), float(self.hc_m), int(self.vtransform),
+                       lo, hi, wz, below, deepest)
+        cut = deepest & self.cut_bottom  # below the subset's deepest rho level
         return lo, hi, wz, below, cut
 
     def levels_cut(self, max_depth_m, box, water, zeta_min_m) -> int:
