@@ -27,9 +27,11 @@ _NEWTON_STEPS = 5
 _EPS = 1e-9
 #: cells a point may walk from its raster cell before the nearest-node fallback takes it
 _WALK_STEPS = 64
-#: raster pixels per grid node (per axis, of the bounding box), at most _RASTER_MAX pixels
-_RASTER_PER_NODE = 2
-_RASTER_MAX = 4_000_000
+#: raster pixels along each axis of the bounding box per grid node along it (about one pixel a
+#: node: a coarser start costs the walk a step or two, a finer raster costs its k-d tree queries
+#: when a reader opens), at most _RASTER_MAX pixels
+_RASTER_PER_NODE = 1
+_RASTER_MAX = 1_000_000
 
 
 def _unit_xyz(lat_deg: np.ndarray, lon_deg: np.ndarray) -> np.ndarray:
