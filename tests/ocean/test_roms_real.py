@@ -73,6 +73,46 @@ def test_current_at_a_rho_point_is_destaggered_and_rotated(txla):
         assert s.v_north_mps == pytest.approx(u_rho * np.sin(a) + v_rho * np.cos(a), abs=1e-5)
 
 
+def test_current_inside_a_cell_between_levels_matches_a_per_point_reference(txla):
+    """Bilinear at constant s in the cell, linear in z between the two levels around the point,
+    with the levels' z from the point's own h and zeta: recomputed point by point here with
+    np.interp, against the sampler's compiled bracket and interpolation."""
+    reader, raw = txla
+    m, lat, lon = raw["mask_rho"] > 0, raw["lat_rho"], raw["lon_rho"]
+    hc, k = float(raw["hc"]), 1
+    rng = np.random.default_rng(11)
+    cells = np.argwhere(m[1:-2, 1:-2] & m[1:-2, 2:-1] & m[2:-1, 1:-2] & m[2:-1, 2:-1]) + 1
+    checked = 0
+    for j, i in cells[rng.choice(len(cells), 40, replace=False)]:
+        fy, fx = rng.uniform(0.05, 0.95, 2)
+        w = np.array([(1 - fy) * (1 - fx), (1 - fy) * fx, fy * (1 - fx), fy * fx])
+        corners = [(j, i), (j, i + 1), (j + 1, i), (j + 1, i + 1)]
+
+        def bil(a):
+            return sum(wc * a[..., cj, ci] for wc, (cj, ci) in zip(w, corners))
+
+        def east_north(cj, ci):  # land faces count as 0 (their file values are fill values)
+            u = np.where(raw["mask_u"][cj, [ci - 1, ci]] > 0, raw["u"][k, :, cj, [ci - 1, ci]].T, 0.0)
+            v = np.where(raw["mask_v"][[cj - 1, cj], ci] > 0, raw["v"][k, :, [cj - 1, cj], ci].T, 0.0)
+            u_rho, v_rho = u.mean(axis=1), v.mean(axis=1)
+            a = raw["angle"][cj, ci]
+            return u_rho * np.cos(a) - v_rho * np.sin(a), u_rho * np.sin(a) + v_rho * np.cos(a)
+
+        cols = [east_north(cj, ci) for cj, ci in corners]
+        u_lev = sum(wc * c[0] for wc, c in zip(w, cols))
+        v_lev = sum(wc * c[1] for wc, c in zip(w, cols))
+        h, zeta = bil(raw["h"]), bil(raw["zeta"][k])
+        z0 = hc * raw["s_rho"] + (h - hc) * raw["Cs_r"]  # Vtransform 1, bottom first
+        z = z0 + zeta * (1.0 + z0 / h)
+        depth = zeta - rng.uniform(z[0], z[-1])
+        s = reader.sample(reader.times[k], bil(lat), bil(lon), depth)
+        assert s.reason == OK
+        assert s.u_east_mps == pytest.approx(np.interp(zeta - depth, z, u_lev), abs=2e-6)
+        assert s.v_north_mps == pytest.approx(np.interp(zeta - depth, z, v_lev), abs=2e-6)
+        checked += 1
+    assert checked == 40
+
+
 def test_land_is_nan_even_when_the_file_has_finite_values_there(txla):
     reader, raw = txla
     land = np.argwhere(raw["mask_rho"] == 0)[::50]
