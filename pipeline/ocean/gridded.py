@@ -245,7 +245,7 @@ class GriddedReader:
         return u, v, why
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _corners(a4, q, lev, j, i, w00, w01, w10, w11):
     """Bilinear value of the (snapshot, level, eta, xi) array ``a4`` in cell (j, i)."""
     acc = 0.0
@@ -256,7 +256,7 @@ def _corners(a4, q, lev, j, i, w00, w01, w10, w11):
     return acc
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _between_levels(east, north, q, lo, hi, wz, j, i, fy, fx, u, v):
     """East/north currents at the points: bilinear in their cells at the levels ``lo`` and
     ``hi`` of their snapshots ``q``, linear between the two with the weight ``wz`` of ``hi``
@@ -264,7 +264,9 @@ def _between_levels(east, north, q, lo, hi, wz, j, i, fy, fx, u, v):
     for p in range(q.size):
         w00, w01 = (1 - fy[p]) * (1 - fx[p]), (1 - fy[p]) * fx[p]
         w10, w11 = fy[p] * (1 - fx[p]), fy[p] * fx[p]
-        for a4, out in ((east, u), (north, v)):
-            a_lo = _corners(a4, q[p], lo[p], j[p], i[p], w00, w01, w10, w11)
-            a_hi = _corners(a4, q[p], hi[p], j[p], i[p], w00, w01, w10, w11)
-            out[p] = a_lo + wz[p] * (a_hi - a_lo)
+        a_lo = _corners(east, q[p], lo[p], j[p], i[p], w00, w01, w10, w11)
+        a_hi = _corners(east, q[p], hi[p], j[p], i[p], w00, w01, w10, w11)
+        u[p] = a_lo + wz[p] * (a_hi - a_lo)
+        a_lo = _corners(north, q[p], lo[p], j[p], i[p], w00, w01, w10, w11)
+        a_hi = _corners(north, q[p], hi[p], j[p], i[p], w00, w01, w10, w11)
+        v[p] = a_lo + wz[p] * (a_hi - a_lo)

@@ -150,9 +150,13 @@ def _vertical(ds: xr.Dataset, h: np.ndarray, options: dict, assumed: dict, where
         cs = stretching(s, vs, float(_scalar(ds, "theta_s", options, assumed, where=where)),
                         float(_scalar(ds, "theta_b", options, assumed, where=where)))
     hc = float(_scalar(ds, "hc", options, assumed, where=where))
+    try:
+        sigma = Sigma(s, cs, h, hc, vt, cut_bottom=int(ds.attrs.get(LEVELS_CUT_ATTR, 0)) > 0)
+    except OceanDataError as exc:
+        raise OceanDataError(f"{where}: {exc}") from None
     if s[0] > s[-1]:
         raise OceanDataError(f"{where}: s_rho must increase from the bottom (-1) to the surface (0)")
-    return Sigma(s, cs, h, hc, vt, cut_bottom=int(ds.attrs.get(LEVELS_CUT_ATTR, 0)) > 0)
+    return sigma
 
 
 def _mask(ds: xr.Dataset, name: str, fallback: np.ndarray) -> np.ndarray:
@@ -162,7 +166,7 @@ def _mask(ds: xr.Dataset, name: str, fallback: np.ndarray) -> np.ndarray:
     return fallback
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _rho_currents(u, v, u_scale, v_scale, mask_u, mask_v, cos_a, sin_a, east, north):
     """One pass over the layers (leading axis) of the C-grid faces u (ny, nx-1) and v (ny-1, nx):
     scaled, land faces 0, averaged to the rho points inside the outer ring (NaN on it) and
@@ -236,6 +240,10 @@ def open_roms(ds: xr.Dataset, name: str, options: dict | None = None) -> Gridded
         assumed["mask_rho"] = "all water (no mask in the file)"
     mask_u = _mask(ds, "mask_u", water[:, :-1] & water[:, 1:])
     mask_v = _mask(ds, "mask_v", water[:-1] & water[1:])
+    for mask, shape in ((water, (ny, nx)), (mask_u, (ny, nx - 1)), (mask_v, (ny - 1, nx))):
+        if mask.shape != shape:
+            raise OceanDataError(f"{where}: a land mask of shape {mask.shape} does not fit the C-grid of rho {lat.shape} "
+                                 f"(mask_rho {(ny, nx)}, mask_u {(ny, nx - 1)}, mask_v {(ny - 1, nx)})")
     if "angle" in ds.variables:
         angle = np.asarray(ds["angle"].values, float)
         if str(ds["angle"].attrs.get("units", "radians")).startswith("deg"):
@@ -243,6 +251,8 @@ def open_roms(ds: xr.Dataset, name: str, options: dict | None = None) -> Gridded
     else:
         angle = grid_angle_rad(lat, lon)
         assumed["angle"] = "computed from the grid geometry (no angle in the file)"
+    if angle.shape != (ny, nx):
+        raise OceanDataError(f"{where}: angle{angle.shape} is not on the rho grid {lat.shape}")
     cos_a, sin_a = np.cos(angle).astype(np.float32), np.sin(angle).astype(np.float32)
     three_d = "s_rho" in u_var.dims
     vertical: Sigma | Depthless = Depthless()

@@ -83,12 +83,13 @@ def z_levels(s: np.ndarray, cs: np.ndarray, h_m, zeta_m, hc_m: float, vtransform
 Bracket = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _sigma_bracket(h, zeta, depth, s, cs, hc, vtransform, lo, hi, wz, below, deepest):
     """:meth:`Sigma.bracket` per point, compiled (outputs written in place; ``deepest``: no rho
     level below the point). The levels below the target are counted without forming every z:
     z is increasing in the stretched height sh = hc s + (h - hc) C (Vtransform 1) or hc s + h C
-    (2). The operations are those of :func:`z_of`, in its order."""
+    (2). The operations are those of :func:`z_of`, in its order (a change to either must be made
+    to both: ``tests/ocean/test_roms_real.py`` and ``test_generated.py`` check Vtransform 1 and 2)."""
     n_lev = s.size
     for p in range(h.size):
         hp, zp = h[p], zeta[p]
@@ -171,6 +172,15 @@ class Sigma(VerticalCoordinate):
     cut_bottom: bool = False
     kind: ClassVar[VerticalKind] = "sigma"
 
+    def __post_init__(self) -> None:
+        self.s, self.cs = np.asarray(self.s, float), np.asarray(self.cs, float)
+        if self.s.ndim != 1 or self.s.size == 0 or self.cs.shape != self.s.shape:
+            raise OceanDataError(f"s-coordinates need one stretching value per level (s_rho and Cs_r of the same "
+                                 f"length >= 1), got {self.s.shape} and {self.cs.shape}; check the file's s_rho/Cs_r")
+        if self.vtransform not in (1, 2):
+            raise OceanDataError(f"Vtransform {self.vtransform!r} is not supported (1 or 2); set it in the file or "
+                                 "the reader options")
+
     def max_depth_m(self, water: np.ndarray) -> float:
         return float(np.max(self.h_m[water])) if water.any() else 0.0
 
@@ -178,17 +188,13 @@ class Sigma(VerticalCoordinate):
         return z_levels(self.s, self.cs, self.h_m[j, i], zeta_m(), self.hc_m, self.vtransform)
 
     def bracket(self, depth_m, horiz, zeta_m) -> Bracket:
-        if self.vtransform not in (1, 2):
-            z_of(0.0, 0.0, 1.0, 0.0, self.hc_m, self.vtransform)  # raises the error that names the fix
         h = horiz(self.h_m)
-        zeta = np.asarray(zeta_m(), float)
-        depth = np.broadcast_to(np.asarray(depth_m, float), h.shape)
+        zeta, depth = (np.broadcast_to(np.asarray(a, float), h.shape) for a in (zeta_m(), depth_m))
         n = h.size
         lo, hi = np.empty(n, np.intp), np.empty(n, np.intp)
         wz, below, deepest = np.empty(n), np.empty(n, bool), np.empty(n, bool)
         _sigma_bracket(np.ascontiguousarray(h), np.ascontiguousarray(zeta), np.ascontiguousarray(depth),
-                       np.asarray(self.s, float), np.asarray(self.cs, float), float(self.hc_m), int(self.vtransform),
-                       lo, hi, wz, below, deepest)
+                       self.s, self.cs, float(self.hc_m), int(self.vtransform), lo, hi, wz, below, deepest)
         cut = deepest & self.cut_bottom  # below the subset's deepest rho level
         return lo, hi, wz, below, cut
 

@@ -79,7 +79,7 @@ def _near_a_node(lat, lon, qlat, qlon, tol_deg=1e-6):
     return bool(d.min() < tol_deg)
 
 
-def test_grid_nodes_and_edges_go_to_the_lower_cell():
+def test_grid_nodes_and_edge_points_go_to_the_lower_cell():
     lat, lon = GRIDS["txla_full"]()
     grid = CurvilinearGrid(lat, lon)
     ny, nx = lat.shape
@@ -90,6 +90,15 @@ def test_grid_nodes_and_edges_go_to_the_lower_cell():
     np.testing.assert_array_equal(i, np.clip(in_ - 1, 0, nx - 2))
     np.testing.assert_allclose(fy, np.where(jn > 0, 1.0, 0.0), atol=1e-9)
     np.testing.assert_allclose(fx, np.where(in_ > 0, 1.0, 0.0), atol=1e-9)
+    # midpoints of the edges from node (jn, in) to (jn + 1, in): the cell on the lower-i side
+    jn, in_ = np.array([5, 40, 150]), np.array([9, 200, 120])
+    mid_lat, mid_lon = 0.5 * (lat[jn, in_] + lat[jn + 1, in_]), 0.5 * (lon[jn, in_] + lon[jn + 1, in_])
+    j, i, fy, fx, inside = grid.locate(mid_lat, mid_lon)
+    assert inside.all()
+    np.testing.assert_array_equal(j, jn)
+    np.testing.assert_array_equal(i, in_ - 1)
+    np.testing.assert_allclose(fx, 1.0, atol=1e-9)
+    np.testing.assert_allclose(fy, 0.5, atol=1e-6)
 
 
 def test_points_outside_or_not_finite_are_outside():
@@ -99,3 +108,22 @@ def test_points_outside_or_not_finite_are_outside():
                   [lat.mean(), np.inf]])
     *_, inside = grid.locate(q[:, 0], q[:, 1])
     assert not inside.any()
+
+
+@pytest.mark.parametrize("jitter_deg", [0.005, 0.01])
+def test_a_cell_is_accepted_only_where_its_inverse_converged(jitter_deg):
+    """On a grid with jittered nodes (cells up to a quarter of a cell out of square), every cell
+    locate returns maps back onto the point: no unconverged Newton iterate that merely fell into
+    [0, 1]^2 of a cell the walk passed."""
+    rng = np.random.default_rng(5)
+    lon, lat = np.meshgrid(np.arange(-95.0, -88.9999, 0.04), np.arange(27.0, 30.0001, 0.04))
+    lat, lon = lat + rng.normal(0, jitter_deg, lat.shape), lon + rng.normal(0, jitter_deg, lat.shape)
+    qlat, qlon = rng.uniform(27.1, 29.9, 50_000), rng.uniform(-94.9, -89.1, 50_000)
+    j, i, fy, fx, inside = CurvilinearGrid(lat, lon).locate(qlat, qlon)
+    assert inside.mean() > 0.98
+    w = ((1 - fy) * (1 - fx), (1 - fy) * fx, fy * (1 - fx), fy * fx)
+    corners = [(j, i), (j, i + 1), (j + 1, i), (j + 1, i + 1)]
+    back_lat = sum(wc * lat[a, b] for wc, (a, b) in zip(w, corners))
+    back_lon = sum(wc * lon[a, b] for wc, (a, b) in zip(w, corners))
+    miss = np.hypot(back_lat - qlat, back_lon - qlon)[inside]
+    assert miss.max() < 1e-9
