@@ -240,7 +240,7 @@ class GriddedReader:
             return horiz_q(east), horiz_q(north), np.full(j.size, OK, np.int8)
         lo, hi, wz, below, cut = found
         u, v = np.empty(j.size), np.empty(j.size)
-        _between_levels(east, north, q, lo, hi, wz, j, i, fy, fx, u, v)
+        _between_levels(east, north, q, lo, hi, wz, j, i, *wts, u, v)
         why = np.where(below, BELOW_BOTTOM, np.where(cut, OUTSIDE_DEPTH, OK)).astype(np.int8)
         return u, v, why
 
@@ -257,16 +257,15 @@ def _corners(a4, q, lev, j, i, w00, w01, w10, w11):
 
 
 @njit(cache=True, nogil=True)
-def _between_levels(east, north, q, lo, hi, wz, j, i, fy, fx, u, v):
-    """East/north currents at the points: bilinear in their cells at the levels ``lo`` and
-    ``hi`` of their snapshots ``q``, linear between the two with the weight ``wz`` of ``hi``
-    (written into ``u``/``v``)."""
+def _between_levels(east, north, q, lo, hi, wz, j, i, w00, w01, w10, w11, u, v):
+    """East/north currents at the points: bilinear (corner weights ``w00`` .. ``w11``) in their
+    cells at the levels ``lo`` and ``hi`` of their snapshots ``q``, linear between the two with
+    the weight ``wz`` of ``hi`` (written into ``u``/``v``)."""
     for p in range(q.size):
-        w00, w01 = (1 - fy[p]) * (1 - fx[p]), (1 - fy[p]) * fx[p]
-        w10, w11 = fy[p] * (1 - fx[p]), fy[p] * fx[p]
-        a_lo = _corners(east, q[p], lo[p], j[p], i[p], w00, w01, w10, w11)
-        a_hi = _corners(east, q[p], hi[p], j[p], i[p], w00, w01, w10, w11)
+        w = (w00[p], w01[p], w10[p], w11[p])
+        a_lo = _corners(east, q[p], lo[p], j[p], i[p], *w)
+        a_hi = _corners(east, q[p], hi[p], j[p], i[p], *w)
         u[p] = a_lo + wz[p] * (a_hi - a_lo)
-        a_lo = _corners(north, q[p], lo[p], j[p], i[p], w00, w01, w10, w11)
-        a_hi = _corners(north, q[p], hi[p], j[p], i[p], w00, w01, w10, w11)
+        a_lo = _corners(north, q[p], lo[p], j[p], i[p], *w)
+        a_hi = _corners(north, q[p], hi[p], j[p], i[p], *w)
         v[p] = a_lo + wz[p] * (a_hi - a_lo)

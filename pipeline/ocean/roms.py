@@ -151,12 +151,9 @@ def _vertical(ds: xr.Dataset, h: np.ndarray, options: dict, assumed: dict, where
                         float(_scalar(ds, "theta_b", options, assumed, where=where)))
     hc = float(_scalar(ds, "hc", options, assumed, where=where))
     try:
-        sigma = Sigma(s, cs, h, hc, vt, cut_bottom=int(ds.attrs.get(LEVELS_CUT_ATTR, 0)) > 0)
+        return Sigma(s, cs, h, hc, vt, cut_bottom=int(ds.attrs.get(LEVELS_CUT_ATTR, 0)) > 0)
     except OceanDataError as exc:
         raise OceanDataError(f"{where}: {exc}") from None
-    if s[0] > s[-1]:
-        raise OceanDataError(f"{where}: s_rho must increase from the bottom (-1) to the surface (0)")
-    return sigma
 
 
 def _mask(ds: xr.Dataset, name: str, fallback: np.ndarray) -> np.ndarray:

@@ -32,10 +32,9 @@ _CONVERGED = 1e-12
 _EPS = 1e-9
 #: cells a point may walk from its raster cell before the nearest-node fallback takes it
 _WALK_STEPS = 64
-#: raster pixels along each axis of the bounding box per grid node along it (about one pixel a
-#: node: a coarser start costs the walk a step or two, a finer raster costs its k-d tree queries
-#: when a reader opens), at most _RASTER_MAX pixels
-_RASTER_PER_NODE = 1
+#: the lookup raster has as many pixels along each axis of the bounding box as the grid has nodes
+#: (a coarser start costs the walk a step or two, a finer raster its k-d tree queries when a reader
+#: opens), at most this many in all
 _RASTER_MAX = 1_000_000
 
 
@@ -86,6 +85,11 @@ def _inside(x):
 
 
 @njit(cache=True, nogil=True)
+def _clip01(x):
+    return min(max(x, 0.0), 1.0)
+
+
+@njit(cache=True, nogil=True)
 def _holds(flat_lat, flat_lon, nx, cj, ci, qlat, qlon, coslat):
     """(s, t, contains): the inverse in cell (cj, ci) and whether it converged inside the cell."""
     s, t, ok = _invert_cell(flat_lat, flat_lon, nx, cj, ci, qlat, qlon, coslat)
@@ -105,7 +109,7 @@ def _place(p, cj, ci, s, t, flat_lat, flat_lon, nx, qlat, qlon, coslat, j, i, fy
         s2, t2, ok = _holds(flat_lat, flat_lon, nx, cj - 1, ci, qlat, qlon, coslat)
         if ok:
             cj, s, t = cj - 1, s2, t2
-    j[p], i[p], fx[p], fy[p], found[p] = cj, ci, min(max(s, 0.0), 1.0), min(max(t, 0.0), 1.0), True
+    j[p], i[p], fx[p], fy[p], found[p] = cj, ci, _clip01(s), _clip01(t), True
 
 
 @njit(cache=True, nogil=True)
@@ -154,7 +158,7 @@ def _around_node(qlat, qlon, coslat, flat_lat, flat_lon, ny, nx, node, j, i, fy,
                 _place(p, cj, ci, s, t, flat_lat, flat_lon, nx, qlat[p], qlon[p], coslat[p], j, i, fy, fx, found)
                 break
             if n == 0:
-                j[p], i[p], fx[p], fy[p] = cj, ci, min(max(s, 0.0), 1.0), min(max(t, 0.0), 1.0)
+                j[p], i[p], fx[p], fy[p] = cj, ci, _clip01(s), _clip01(t)
 
 
 class CurvilinearGrid:
@@ -202,9 +206,8 @@ class CurvilinearGrid:
             lat0, lon0 = self._flat_lat.min(), self._flat_lon.min()
             span_lat = max(self._flat_lat.max() - lat0, 1e-9)
             span_lon = max(self._flat_lon.max() - lon0, 1e-9)
-            nyr, nxr = _RASTER_PER_NODE * ny, _RASTER_PER_NODE * nx
-            shrink = max(1.0, np.sqrt(nyr * nxr / _RASTER_MAX))
-            nyr, nxr = max(int(nyr / shrink), 1), max(int(nxr / shrink), 1)
+            shrink = max(1.0, np.sqrt(ny * nx / _RASTER_MAX))
+            nyr, nxr = max(int(ny / shrink), 1), max(int(nx / shrink), 1)
             dlat, dlon = span_lat / nyr, span_lon / nxr
             clat, clon = np.meshgrid(lat0 + (np.arange(nyr) + 0.5) * dlat, lon0 + (np.arange(nxr) + 0.5) * dlon,
                                      indexing="ij")

@@ -70,7 +70,12 @@ def z_of(s, cs, h_m, zeta_m, hc_m: float, vtransform: int) -> np.ndarray:
     if vtransform == 2:
         z0 = (hc_m * s + h_m * cs) / (hc_m + h_m)
         return zeta_m + (zeta_m + h_m) * z0
-    raise OceanDataError(f"Vtransform {vtransform!r} is not supported (1 or 2); set it in the file or the reader options")
+    raise _unsupported_vtransform(vtransform)
+
+
+def _unsupported_vtransform(vtransform) -> OceanDataError:
+    return OceanDataError(f"Vtransform {vtransform!r} is not supported (1 or 2); set it in the file or the reader "
+                          "options")
 
 
 def z_levels(s: np.ndarray, cs: np.ndarray, h_m, zeta_m, hc_m: float, vtransform: int) -> np.ndarray:
@@ -84,12 +89,23 @@ Bracket = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
+def _z_level(s, cs, h, zeta, hc, vtransform):
+    """:func:`z_of` for one level of one column (the same operations in the same order)."""
+    if vtransform == 1:
+        z0 = hc * s + (h - hc) * cs
+        return z0 + zeta * (1.0 + z0 / h)
+    z0 = (hc * s + h * cs) / (hc + h)
+    return zeta + (zeta + h) * z0
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
 def _sigma_bracket(h, zeta, depth, s, cs, hc, vtransform, lo, hi, wz, below, deepest):
     """:meth:`Sigma.bracket` per point, compiled (outputs written in place; ``deepest``: no rho
     level below the point). The levels below the target are counted without forming every z:
     z is increasing in the stretched height sh = hc s + (h - hc) C (Vtransform 1) or hc s + h C
-    (2). The operations are those of :func:`z_of`, in its order (a change to either must be made
-    to both: ``tests/ocean/test_roms_real.py`` and ``test_generated.py`` check Vtransform 1 and 2)."""
+    (2). The levels' z are :func:`_z_level`'s, the operations of :func:`z_of` (a change to either
+    must be made to both: ``tests/ocean/test_roms_real.py`` and ``test_generated.py`` check
+    Vtransform 1 and 2)."""
     n_lev = s.size
     for p in range(h.size):
         hp, zp = h[p], zeta[p]
@@ -107,16 +123,8 @@ def _sigma_bracket(h, zeta, depth, s, cs, hc, vtransform, lo, hi, wz, below, dee
         a, b = min(max(above - 1, 0), n_lev - 1), min(max(above, 0), n_lev - 1)
         lo[p], hi[p] = a, b
         if b > a:
-            if vtransform == 1:
-                z0 = hc * s[a] + (hp - hc) * cs[a]
-                z_lo = z0 + zp * (1.0 + z0 / hp)
-                z0 = hc * s[b] + (hp - hc) * cs[b]
-                z_hi = z0 + zp * (1.0 + z0 / hp)
-            else:
-                z0 = (hc * s[a] + hp * cs[a]) / (hc + hp)
-                z_lo = zp + (zp + hp) * z0
-                z0 = (hc * s[b] + hp * cs[b]) / (hc + hp)
-                z_hi = zp + (zp + hp) * z0
+            z_lo = _z_level(s[a], cs[a], hp, zp, hc, vtransform)
+            z_hi = _z_level(s[b], cs[b], hp, zp, hc, vtransform)
             wz[p] = (target - z_lo) / (z_hi - z_lo)
         else:
             wz[p] = 0.0
@@ -177,9 +185,10 @@ class Sigma(VerticalCoordinate):
         if self.s.ndim != 1 or self.s.size == 0 or self.cs.shape != self.s.shape:
             raise OceanDataError(f"s-coordinates need one stretching value per level (s_rho and Cs_r of the same "
                                  f"length >= 1), got {self.s.shape} and {self.cs.shape}; check the file's s_rho/Cs_r")
+        if self.s[0] > self.s[-1]:
+            raise OceanDataError("s_rho must increase from the bottom (-1) to the surface (0)")
         if self.vtransform not in (1, 2):
-            raise OceanDataError(f"Vtransform {self.vtransform!r} is not supported (1 or 2); set it in the file or "
-                                 "the reader options")
+            raise _unsupported_vtransform(self.vtransform)
 
     def max_depth_m(self, water: np.ndarray) -> float:
         return float(np.max(self.h_m[water])) if water.any() else 0.0
