@@ -8,6 +8,7 @@ simulator take any of them.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
@@ -74,6 +75,11 @@ class OceanReader(Protocol):
         ...
 
 
+#: a field fixed on positions (:meth:`AnalyticField.on_grid`): ``(t_s, depth_m) -> (u_east_mps,
+#: v_north_mps)``, t_s and depth broadcasting against the positions' shape
+GridVelocity = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
+
+
 @dataclass
 class AnalyticField:
     """Base of analytic fields: subclasses define ``velocity(t_s, lat, lon, depth)`` with
@@ -89,6 +95,12 @@ class AnalyticField:
 
     def velocity(self, t_s, lat, lon, depth) -> tuple[np.ndarray, np.ndarray]:
         raise NotImplementedError
+
+    def on_grid(self, lat: np.ndarray, lon: np.ndarray) -> GridVelocity:
+        """``velocity`` on fixed positions (deg), for a model grid evaluated at many times:
+        fields override it to compute once what does not change with time and to fuse their
+        terms. It equals ``velocity`` to rounding (``tests/ocean/test_zoo_grid.py``)."""
+        return lambda t_s, depth: self.velocity(t_s, lat, lon, depth)
 
     def sample(self, times, lats, lons, depths) -> Sample:
         times, lats, lons, depths = np.broadcast_arrays(

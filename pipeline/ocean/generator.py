@@ -213,6 +213,8 @@ def write_roms(
                      units=TIME_UNITS, calendar="proleptic_gregorian")
         z_var = _var(nc, "zeta", ("ocean_time", "eta_rho", "xi_rho"), None, "f4", lsd=4, chunks=(1, n_eta, n_xi),
                      long_name="free-surface", units="meter")
+        # the field on the u and v points (what does not change with time computed once)
+        on_grid = {key: field.on_grid(*ll[key]) for key in ("u", "v")}
         vel = {}
         for name, dims, long in (("u", ("ocean_time", "s_rho", "eta_u", "xi_u"), "u-momentum component"),
                                  ("v", ("ocean_time", "s_rho", "eta_v", "xi_v"), "v-momentum component")):
@@ -232,12 +234,12 @@ def write_roms(
             for name, hh, zz, key, mask in (("u", h_u, zu, "u", mask_u), ("v", h_v, zv, "v", mask_v)):
                 z = np.moveaxis(z_levels(s_r, cs_r, hh, zz, hc_m, vtransform), -1, 1)  # (T, N, eta, xi)
                 depth = zz[:, None] - z
-                lat, lon = ll[key]
-                ue, vn = field.velocity(t_s[..., None], lat, lon, depth)
+                ue, vn = on_grid[key](t_s[..., None], depth)
                 ue, vn = np.broadcast_to(ue, depth.shape), np.broadcast_to(vn, depth.shape)
                 a = angle[key]
                 comp = ue * np.cos(a) + vn * np.sin(a) if name == "u" else -ue * np.sin(a) + vn * np.cos(a)
-                vel[name][start:start + tt.size] = np.where(mask > 0, comp, 0.0)
+                np.copyto(comp, 0.0, where=mask <= 0)  # land (in place: np.where costs 2 passes)
+                vel[name][start:start + tt.size] = comp
     log.info("wrote synthetic ROMS file %s (%d x %d rho points, %d levels, %d snapshots)", path, n_eta, n_xi,
              n_levels, times.size)
     return path

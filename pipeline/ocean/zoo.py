@@ -4,20 +4,63 @@ Each field defines ``velocity(t_s, lat, lon, depth) -> (u_east_mps, v_north_mps)
 seconds since the field's ``epoch``, lat/lon in degrees and depth in metres (positive down, from
 the sea surface). Tests sample them directly and through generated ROMS files
 (:mod:`pipeline.ocean.generator`); the simulator builds its model and "truth" from them.
+``on_grid(lat, lon)`` is the same field fixed on a model grid, for the generator: the eddies'
+positions are computed once, and terms that decay with depth alike are summed before their decay
+multiplies them (the same numbers to rounding).
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from pipeline import geo
 from pipeline.errors import ConfigError
-from pipeline.ocean.base import AnalyticField
+from pipeline.ocean.base import AnalyticField, GridVelocity
 
 M2_PERIOD_S = 12.4206012 * 3600.0
+
+#: a term of a field that decays with depth as ``exp(-depth / decay_depth_m)``: (decay_depth_m,
+#: ``surface(t_s) -> (u_east_mps, v_north_mps)`` at the surface, on fixed positions)
+DecayingTerm = tuple[float, Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]]
+
+
+def _shifted(surface, shift_s: float):
+    return lambda t_s: surface(t_s + shift_s)
+
+
+def _plus(u, v, fu, fv):
+    return (fu, fv) if u is None else (u + fu, v + fv)
+
+
+def _grid_sum(terms: list[DecayingTerm], others: list[GridVelocity]) -> GridVelocity:
+    """``sum(surface(t_s) * exp(-depth / d) for d, surface in terms)`` plus the ``others``: the
+    terms of one decay depth are summed at the surface and multiply the decay once, and the
+    others (tide, mean flow: no depth) are summed before they are added, so a 4-D grid (time,
+    level, eta, xi) sees a few passes instead of several per field."""
+    by_depth: dict[float, list] = {}
+    for d, surface in terms:
+        by_depth.setdefault(float(d), []).append(surface)
+
+    def velocity(t_s, depth):
+        depth = np.asarray(depth, float)
+        u = v = None  # the others, then the decaying terms on top
+        for grid in others:
+            u, v = _plus(u, v, *grid(t_s, depth))
+        for d, surfaces in by_depth.items():
+            su = sv = None
+            for surface in surfaces:
+                su, sv = _plus(su, sv, *surface(t_s))
+            decay = np.exp(-depth / d)
+            u, v = _plus(u, v, su * decay, sv * decay)
+        if u is None:
+            return np.zeros(depth.shape), np.zeros(depth.shape)
+        shape = np.broadcast_shapes(np.shape(u), np.shape(v))
+        return np.broadcast_to(u, shape), np.broadcast_to(v, shape)
+
+    return velocity
 
 
 @dataclass
@@ -65,13 +108,29 @@ class RotatingEddy(AnalyticField):
         """``decay``: ``exp(-depth / decay_depth_m)`` when the caller has it already (a sum of
         eddies with one decay depth computes it once: on a model grid it is most of the cost)."""
         east_m, north_m = geo.enu(self.center_lat_deg, self.center_lon_deg, lat, lon)
+        x, y, amp = self._surface(t_s, east_m, north_m)
+        amp = amp * (np.exp(-np.asarray(depth, float) / self.decay_depth_m) if decay is None else decay)
+        return -amp * y, amp * x
+
+    def _surface(self, t_s, east_m, north_m):
+        """Position (m) from the drifted centre and the surface speed over radius (1/s)."""
         t_s = np.asarray(t_s, float)
         x = east_m - self.drift_east_mps * t_s
         y = north_m - self.drift_north_mps * t_s
         rr = (x * x + y * y) / self.radius_m**2
-        amp = self.max_speed_mps / self.radius_m * np.exp(0.5 * (1.0 - rr))
-        amp = amp * (np.exp(-np.asarray(depth, float) / self.decay_depth_m) if decay is None else decay)
-        return -amp * y, amp * x
+        return x, y, self.max_speed_mps / self.radius_m * np.exp(0.5 * (1.0 - rr))
+
+    def decaying_terms(self, lat, lon) -> list[DecayingTerm]:
+        east_m, north_m = geo.enu(self.center_lat_deg, self.center_lon_deg, lat, lon)
+
+        def surface(t_s):
+            x, y, amp = self._surface(t_s, east_m, north_m)
+            return -amp * y, amp * x
+
+        return [(self.decay_depth_m, surface)]
+
+    def on_grid(self, lat, lon) -> GridVelocity:
+        return _grid_sum(self.decaying_terms(lat, lon), [])
 
 
 @dataclass
@@ -177,6 +236,24 @@ class SumField(AnalyticField):
                 u, v = u + fu, v + fv
         return u, v
 
+    def on_grid(self, lat, lon) -> GridVelocity:
+        terms, others = self._grid_parts(lat, lon)
+        return _grid_sum(terms, others)
+
+    def _grid_parts(self, lat, lon) -> tuple[list[DecayingTerm], list[GridVelocity]]:
+        """The fields' terms that decay with depth (:meth:`decaying_terms`) and the grid
+        velocities of the others, each in this field's time."""
+        terms: list[DecayingTerm] = []
+        others: list[GridVelocity] = []
+        for f in self.fields:
+            shift_s = (self.epoch - f.epoch) / np.timedelta64(1, "s")
+            if hasattr(f, "decaying_terms"):
+                terms += [(d, _shifted(surface, shift_s)) for d, surface in f.decaying_terms(lat, lon)]
+            else:
+                grid = f.on_grid(lat, lon)
+                others.append(lambda t_s, depth, grid=grid, shift_s=shift_s: grid(t_s + shift_s, depth))
+        return terms, others
+
     def elevation(self, t_s, lat, lon):
         z = np.zeros(np.broadcast_shapes(np.shape(lat), np.shape(t_s)))
         for f in self.fields:
@@ -247,14 +324,26 @@ class CoastalField(SumField):
         u, v = super().velocity(t_s, lat, lon, depth)
         if self.coast is None:
             return u, v
+        speed, ex, ny = self._jet(lat, lon)
+        speed = speed * np.exp(-np.asarray(depth, float) / self.decay_depth_m)
+        return u + speed * ex, v + speed * ny
+
+    def _jet(self, lat, lon):
+        """The along-shore jet at the surface (m/s) and its direction (east, north components)."""
         d_m = self.coast.distance_m(lat, lon)
         # along-shore unit vector from point 1 to point 2 (poleward for the default coast)
         _, bearing = geo.inverse(self.coast.lat1_deg, self.coast.lon1_deg, self.coast.lat2_deg, self.coast.lon2_deg)
         ex, ny = np.sin(np.deg2rad(bearing)), np.cos(np.deg2rad(bearing))
         x = d_m / self.jet_width_m
-        speed = self.inshore_mps * np.exp(-x * x) - self.offshore_mps * np.tanh(np.maximum(x - 1.0, 0.0))
-        speed = speed * np.exp(-np.asarray(depth, float) / self.decay_depth_m)
-        return u + speed * ex, v + speed * ny
+        return self.inshore_mps * np.exp(-x * x) - self.offshore_mps * np.tanh(np.maximum(x - 1.0, 0.0)), ex, ny
+
+    def _grid_parts(self, lat, lon) -> tuple[list[DecayingTerm], list[GridVelocity]]:
+        terms, others = super()._grid_parts(lat, lon)
+        if self.coast is not None:
+            speed, ex, ny = self._jet(lat, lon)
+            jet = (speed * ex, speed * ny)
+            terms.append((self.decay_depth_m, lambda t_s: jet))
+        return terms, others
 
 
 #: field names accepted by :func:`from_options` (catalog ``[ocean.synthetic] field = ...``)
