@@ -10,6 +10,8 @@ registration and its AIMS rows to appear in every output.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pandas as pd
 
@@ -25,15 +27,21 @@ def wide_column(method: str, column: str) -> str:
     return f"{head}_{method}_{rest}"
 
 
-def _rows(replay: pd.DataFrame, aims: pd.DataFrame | None, method: str) -> tuple[pd.DataFrame, np.ndarray]:
-    """The method's AIMS rows and, per replay row, the index of its row there (-1: none)."""
+def _rows(replay: pd.DataFrame, aims: pd.DataFrame | None, method: str) -> np.ndarray:
+    """Per replay row, the position in ``aims`` of the method's row for it (-1: none). Matched
+    on (mission, segment_id) in plain Python: the tables are a mission's or a deployment's, and
+    pandas' index machinery costs more than the match (it ran per value drawn)."""
     if aims is None or aims.empty:
-        return pd.DataFrame(), np.full(len(replay), -1)
-    own = aims[aims["method"] == method]
-    key = pd.MultiIndex.from_arrays([own["mission"].astype(str), own["segment_id"].astype(np.int64)])
-    at = key.get_indexer(pd.MultiIndex.from_arrays([replay["mission"].astype(str),
-                                                    replay["segment_id"].astype(np.int64)]))
-    return own, at
+        return np.full(len(replay), -1, dtype=np.int64)
+    own = np.flatnonzero(aims["method"].to_numpy(dtype=object) == method)
+    keys = zip(aims["mission"].astype(str).to_numpy(dtype=object)[own].tolist(),
+               aims["segment_id"].to_numpy(np.int64)[own].tolist())
+    where = dict(zip(keys, own.tolist()))
+    if len(where) < len(own):
+        raise ValueError(f"the AIMS table has more than one row of method {method!r} for a (mission, segment_id)")
+    wanted = zip(replay["mission"].astype(str).to_numpy(dtype=object).tolist(),
+                 replay["segment_id"].to_numpy(np.int64).tolist())
+    return np.fromiter((where.get(k, -1) for k in wanted), np.int64, len(replay))
 
 
 def has_values(replay: pd.DataFrame, aims: pd.DataFrame | None, method: str) -> bool:
@@ -47,22 +55,22 @@ def values(replay: pd.DataFrame, aims: pd.DataFrame | None, method: str, column:
     wide = wide_column(method, column)
     if wide in replay.columns:
         return replay[wide].to_numpy(float)
-    own, at = _rows(replay, aims, method)
+    at = _rows(replay, aims, method)
     out = np.full(len(replay), np.nan)
-    if len(own):
-        out[at >= 0] = own[column].to_numpy(float)[at[at >= 0]]
+    if (at >= 0).any():
+        out[at >= 0] = aims[column].to_numpy(float)[at[at >= 0]]
     return out
 
 
 def status(replay: pd.DataFrame, aims: pd.DataFrame | None, method: str) -> np.ndarray:
     """The method's AIMS ``status`` per replay row (:data:`NO_AIM` where it has no row; ``ok`` for
     a method known only from its REPLAY columns, whose flags and values say the rest)."""
-    own, at = _rows(replay, aims, method)
-    if not len(own):
+    at = _rows(replay, aims, method)
+    if aims is None or not (aims["method"] == method).any():
         known = wide_column(method, "aim_lat_deg") in replay.columns
         return np.full(len(replay), "ok" if known else NO_AIM, dtype=object)
     out = np.full(len(replay), NO_AIM, dtype=object)
-    out[at >= 0] = own["status"].to_numpy(object)[at[at >= 0]]
+    out[at >= 0] = aims["status"].to_numpy(object)[at[at >= 0]]
     return out
 
 
@@ -97,9 +105,14 @@ def rgb_hex(rgb) -> str:
 def color_name(rgb) -> str:
     """The CSS colour name nearest to a 0-255 RGB(A) colour (a legend for viewers that draw text
     in one colour, such as Rerun's text view)."""
+    return _nearest_css(tuple(float(c) for c in rgb[:3]))
+
+
+@functools.cache
+def _nearest_css(rgb: tuple[float, float, float]) -> str:
     from matplotlib.colors import CSS4_COLORS, to_rgb
 
-    target = np.asarray(rgb[:3], float) / 255.0
+    target = np.asarray(rgb, float) / 255.0
     return min(CSS4_COLORS, key=lambda name: float(np.sum((np.asarray(to_rgb(CSS4_COLORS[name])) - target) ** 2)))
 
 
