@@ -87,10 +87,11 @@ class _Lost:
         raise PipelineError(self.why)
 
 
-def released_rss() -> int:
-    """In this process (a worker, or the driver between deployments): drop the caches kept for
-    the next mission (the UKF's depth nodes), collect garbage and hand the freed heap back to the
-    OS (glibc's ``malloc_trim``); returns the resident memory then (bytes)."""
+def released_rss(drop_caches: bool = True) -> int:
+    """In this process (a worker, or the driver between deployments): collect garbage and hand
+    the freed heap back to the OS (glibc's ``malloc_trim``); returns the resident memory then
+    (bytes). ``drop_caches``: first drop the caches kept for the next mission (the UKF's depth
+    nodes; between deployments, not between the stages of one)."""
     import ctypes
     import gc
     import sys
@@ -98,7 +99,7 @@ def released_rss() -> int:
     import psutil
 
     ukf = sys.modules.get("pipeline.replay.ukf")  # imported only where a replay ran
-    if ukf is not None:
+    if ukf is not None and drop_caches:
         ukf.clear_node_cache()
     gc.collect()
     try:
@@ -252,10 +253,11 @@ class Executor:
 
     def recycle(self, above_bytes: int = RECYCLE_RSS_BYTES, *, release: bool = False) -> list[str]:
         """Replace this executor's own ``local`` cluster when one of its workers holds more than
-        ``above_bytes`` (the next task starts a fresh one); call it when no future is held.
-        ``release``: the workers first drop their caches and return freed memory to the OS
-        (:func:`released_rss`), and what they hold then is compared (between deployments: a warm
-        worker saves the next deployment its imports). Returns the addresses of the workers above
+        ``above_bytes`` (the next task starts a fresh one); call it when no future is held. A
+        worker above it by its heartbeat first returns its freed memory to the OS
+        (:func:`released_rss`, keeping its caches), and what it holds then is compared.
+        ``release``: every worker first also drops its caches (between deployments: a warm worker
+        saves the next deployment its imports). Returns the addresses of the workers above
         the limit (a ``tcp://`` cluster is never touched)."""
         if self._cluster is None:
             return []
@@ -264,6 +266,10 @@ class Executor:
                 rss = self._client.run(released_rss)
             else:  # the workers' memory as their last heartbeat told the scheduler (no wait on a worker)
                 rss = {a: w["metrics"]["memory"] for a, w in self._client.scheduler_info(n_workers=-1)["workers"].items()}
+                if any(b > above_bytes for b in rss.values()):
+                    # freed heap the allocator kept is often most of it (after a large replay:
+                    # 120-170 MiB); handed back, the worker keeps its warm imports and caches
+                    rss = self._client.run(released_rss, False)
             big = sorted(a for a, b in rss.items() if b > above_bytes)
         except Exception as exc:  # a cluster that cannot answer is replaced as well
             log.warning("dask workers did not report their memory (%s); replacing the cluster", exc)

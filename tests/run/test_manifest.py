@@ -11,7 +11,7 @@ import time
 import pytest
 
 from pipeline.errors import ConfigError, LockedError
-from pipeline.run.executor import Executor, resolve_scheduler
+from pipeline.run.executor import Executor, released_rss, resolve_scheduler
 from pipeline.run.lock import deployment_lock
 from pipeline.run.manifest import HashCache, Manifest, code_version, tool_versions
 
@@ -182,7 +182,39 @@ def test_released_rss_drops_the_node_cache():
 
     ukf.segment_ellipses([800.0], 33.3, pitch_deg=26.0, speed_mps=0.25)
     assert ukf._NODES
+    assert released_rss(drop_caches=False) > 0 and ukf._NODES  # between stages: the cache stays
     assert released_rss() > 0 and not ukf._NODES and not ukf._NODE_STATES
+
+
+_HELD: list = []
+
+
+def _fragment_heap() -> int:
+    """Leave about 256 MiB of freed heap that glibc keeps (a live block above it stops the heap
+    from shrinking at its top): what a large replay leaves behind. Returns the resident bytes."""
+    import numpy as np
+    import psutil
+
+    blocks = [np.ones(8192) for _ in range(4096)]  # 64 KiB each: heap, not mmap
+    _HELD.append(blocks[-1])
+    del blocks
+    return psutil.Process().memory_info().rss
+
+
+def test_recycle_keeps_a_worker_whose_memory_is_freed_heap():
+    """A worker over the limit by its heartbeat first hands its freed heap back to the OS; only
+    what it still holds is compared, so it keeps its warm imports and caches."""
+    with Executor("local", n_workers=1) as ex:
+        base = ex.submit(os.getpid).result()
+        trimmed = ex.submit(released_rss, False).result()
+        high = ex.submit(_fragment_heap).result()
+        assert high > trimmed + 150 * 2**20
+        deadline = time.monotonic() + 15.0  # the scheduler hears of it at the next heartbeat
+        while time.monotonic() < deadline and max(
+                w["metrics"]["memory"] for w in ex._client.scheduler_info()["workers"].values()) < trimmed + 150 * 2**20:
+            time.sleep(0.2)
+        assert ex.recycle(trimmed + 100 * 2**20) == []
+        assert ex.submit(os.getpid).result() == base
 
 
 def test_local_cluster_is_private_and_serves_no_dashboard():
