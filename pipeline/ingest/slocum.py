@@ -122,9 +122,10 @@ FileRead = tuple[dict[str, tuple[np.ndarray, np.ndarray]] | None, str, str | Non
 def _chunk_table(n_state_bytes: int, byte_sizes: tuple[int, ...]) -> np.ndarray:
     """``[b, x]``: the data bytes announced by state byte ``b`` holding ``x`` (4 sensors of 2 bits
     each, most significant first; 2 = updated). One per sensor list (files of a mission share it)."""
-    n = len(byte_sizes)
-    return np.array([[sum(byte_sizes[4 * b + k] for k in range(4) if 4 * b + k < n and (x >> (6 - 2 * k)) & 3 == 2)
-                      for x in range(256)] for b in range(n_state_bytes)], dtype=np.int64).reshape(n_state_bytes, 256)
+    sizes = np.zeros(4 * n_state_bytes, dtype=np.int64)
+    sizes[:len(byte_sizes)] = byte_sizes[:4 * n_state_bytes]
+    updated = ((np.arange(256)[:, None] >> (6 - 2 * np.arange(4))) & 3) == 2  # (x, k)
+    return sizes.reshape(n_state_bytes, 4) @ updated.T.astype(np.int64)
 
 
 #: how :func:`_walk` stopped
