@@ -65,10 +65,10 @@ def values(replay: pd.DataFrame, aims: pd.DataFrame | None, method: str, column:
 def status(replay: pd.DataFrame, aims: pd.DataFrame | None, method: str) -> np.ndarray:
     """The method's AIMS ``status`` per replay row (:data:`NO_AIM` where it has no row; ``ok`` for
     a method known only from its REPLAY columns, whose flags and values say the rest)."""
-    at = _rows(replay, aims, method)
     if aims is None or not (aims["method"] == method).any():
         known = wide_column(method, "aim_lat_deg") in replay.columns
         return np.full(len(replay), "ok" if known else NO_AIM, dtype=object)
+    at = _rows(replay, aims, method)
     out = np.full(len(replay), NO_AIM, dtype=object)
     out[at >= 0] = aims["status"].to_numpy(object)[at[at >= 0]]
     return out
