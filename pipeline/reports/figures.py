@@ -13,6 +13,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.collections import LineCollection  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
@@ -134,13 +135,16 @@ def mission_map(rows: pd.DataFrame, tracks: pd.DataFrame | None, aims: pd.DataFr
     Longitude is scaled by cos(latitude) so that distances are true in both directions (at the
     map's median latitude: a local equidistant map).
     """
-    fig, ax = plt.subplots(figsize=(11, 7), layout="constrained")
+    fig, ax = plt.subplots(figsize=(11, 7))
+    # fixed margins that leave the legend room at the right: a constrained layout measured every
+    # text twice (0.4 s of a map's 1.4 s) and still cut the legend's longest entry
+    fig.subplots_adjust(left=0.08, right=0.68, bottom=0.08, top=0.9)
     layers = _aim_layers(rows, aims)
     box = _with_coast(_box(rows, tracks, layers))
     if tracks is not None and len(tracks):
-        for i, (_, tr) in enumerate(tracks.groupby("segment_id")):
-            ax.plot(tr["lon_deg"], tr["lat_deg"], color="0.7", lw=0.6, zorder=1,
-                    label="replayed flight towards A_ocean" if i == 0 else None)
+        lines = [tr[["lon_deg", "lat_deg"]].to_numpy(float) for _, tr in tracks.groupby("segment_id")]
+        ax.add_collection(LineCollection(lines, colors="0.7", linewidths=0.6, zorder=1,
+                                         label="replayed flight towards A_ocean"))
     fixes = pd.concat([rows[["start_time_utc", "start_lon_deg", "start_lat_deg"]].set_axis(["t", "lon", "lat"], axis=1),
                        rows[["end_time_utc", "end_lon_deg", "end_lat_deg"]].set_axis(["t", "lon", "lat"], axis=1)])
     fixes = fixes.dropna().sort_values("t")
@@ -151,9 +155,9 @@ def mission_map(rows: pd.DataFrame, tracks: pd.DataFrame | None, aims: pd.DataFr
         r = rows[has_ellipse]
         elat, elon = ellipse_polygon(r["pred_ocean_lat_deg"], r["pred_ocean_lon_deg"], r["ukf_semi_major_m"],
                                      r["ukf_semi_minor_m"], r["ukf_orientation_deg"])
-        for i in range(len(elat)):
-            ax.plot(elon[i], elat[i], color=ELLIPSE_COLOR, lw=0.7, alpha=0.8, zorder=2.5,
-                    label="UKF 3-sigma ellipse at the predicted surfacing (A_ocean)" if i == 0 else None)
+        ax.add_collection(LineCollection([np.column_stack([elon[i], elat[i]]) for i in range(len(elat))],
+                                         colors=ELLIPSE_COLOR, linewidths=0.7, alpha=0.8, zorder=2.5,
+                                         label="UKF 3-sigma ellipse at the predicted surfacing (A_ocean)"))
     for lon, lat, marker, color, label, size in layers:
         ax.scatter(lon, lat, marker=marker, color=color, s=size, label=label, zorder=3, alpha=0.8)
     why = _coastline(ax, box)
