@@ -189,16 +189,18 @@ def test_released_rss_drops_the_node_cache():
 _HELD: list = []
 
 
-def _fragment_heap() -> int:
+def _fragment_heap() -> tuple[int, int]:
     """Leave about 256 MiB of freed heap that glibc keeps (a live block above it stops the heap
-    from shrinking at its top): what a large replay leaves behind. Returns the resident bytes."""
+    from shrinking at its top): what a large replay leaves behind. Returns the resident bytes
+    before (imports done, freed heap handed back) and after."""
     import numpy as np
     import psutil
 
+    before = released_rss(drop_caches=False)
     blocks = [np.ones(8192) for _ in range(4096)]  # 64 KiB each: heap, not mmap
     _HELD.append(blocks[-1])
     del blocks
-    return psutil.Process().memory_info().rss
+    return before, psutil.Process().memory_info().rss
 
 
 def test_recycle_keeps_a_worker_whose_memory_is_freed_heap():
@@ -206,14 +208,13 @@ def test_recycle_keeps_a_worker_whose_memory_is_freed_heap():
     what it still holds is compared, so it keeps its warm imports and caches."""
     with Executor("local", n_workers=1) as ex:
         base = ex.submit(os.getpid).result()
-        trimmed = ex.submit(released_rss, False).result()
-        high = ex.submit(_fragment_heap).result()
-        assert high > trimmed + 150 * 2**20
+        before, high = ex.submit(_fragment_heap).result()
+        assert high > before + 150 * 2**20
         deadline = time.monotonic() + 15.0  # the scheduler hears of it at the next heartbeat
         while time.monotonic() < deadline and max(
-                w["metrics"]["memory"] for w in ex._client.scheduler_info()["workers"].values()) < trimmed + 150 * 2**20:
+                w["metrics"]["memory"] for w in ex._client.scheduler_info()["workers"].values()) < before + 150 * 2**20:
             time.sleep(0.2)
-        assert ex.recycle(trimmed + 100 * 2**20) == []
+        assert ex.recycle(before + 100 * 2**20) == []
         assert ex.submit(os.getpid).result() == base
 
 
