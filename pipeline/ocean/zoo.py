@@ -27,8 +27,9 @@ M2_PERIOD_S = 12.4206012 * 3600.0
 DecayingTerm = tuple[float, Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]]
 
 
-def _shifted(surface, shift_s: float):
-    return lambda t_s: surface(t_s + shift_s)
+def _shifted(fn, shift_s: float):
+    """``fn`` of time in another epoch: ``fn(t_s + shift_s, ...)`` (``fn`` itself for no shift)."""
+    return fn if shift_s == 0 else (lambda t_s, *rest: fn(t_s + shift_s, *rest))
 
 
 def _plus(u, v, fu, fv):
@@ -250,8 +251,7 @@ class SumField(AnalyticField):
             if hasattr(f, "decaying_terms"):
                 terms += [(d, _shifted(surface, shift_s)) for d, surface in f.decaying_terms(lat, lon)]
             else:
-                grid = f.on_grid(lat, lon)
-                others.append(lambda t_s, depth, grid=grid, shift_s=shift_s: grid(t_s + shift_s, depth))
+                others.append(_shifted(f.on_grid(lat, lon), shift_s))
         return terms, others
 
     def elevation(self, t_s, lat, lon):
