@@ -3,7 +3,8 @@
 At the default level the console (stderr) shows only the lines logged through :func:`console`
 (one per stage per deployment), errors of this package, and progress; every other record,
 library warnings (``warnings`` goes through logging) and dask's own logs included, goes to the
-log file of the deployment being run (:func:`run_log`: ``DIR/<dep>/logs/run.log``). ``-v`` also
+log file of the deployment being run (:func:`run_log`: ``DIR/<dep>/logs/run.log``; with several
+deployments at once, each file gets its own deployment's thread's records). ``-v`` also
 shows this package's INFO lines, ``-vv`` everything at DEBUG; ``-q`` only errors.
 """
 
@@ -12,6 +13,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import sys
+import threading
 import time
 import warnings
 from collections.abc import Iterable, Iterator
@@ -29,6 +31,10 @@ PROGRESS_TOPIC = "glider-replay-progress"
 PROGRESS_EVERY_S = 10.0
 _FORMAT = "%(asctime)s %(levelname)s %(processName)s %(name)s: %(message)s"
 _state = {"verbose": 0, "quiet": False}
+#: thread id -> run logs it has open; the root logger's level before the first was opened
+_run_logs: dict[int, int] = {}
+_root_level: list[int] = []
+_run_logs_lock = threading.Lock()
 
 
 def get_logger(name: str) -> logging.Logger:
@@ -80,23 +86,46 @@ def console(msg: str, *args) -> None:
     logging.getLogger(CONSOLE).info(msg, *args)
 
 
+class _OwnRecords(logging.Filter):
+    """A run log's records: those of the thread that opened it, and those of threads with no run
+    log of their own (dask's client, the summary's main thread)."""
+
+    def __init__(self, owner: int):
+        super().__init__()
+        self.owner = owner
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return record.thread == self.owner or record.thread not in _run_logs
+
+
 @contextlib.contextmanager
 def run_log(path: Path) -> Iterator[Path]:
-    """Append every log record (DEBUG and up, every logger) to ``path`` while the block runs."""
+    """Append every log record (DEBUG and up, every logger) to ``path`` while the block runs;
+    while another thread has its own run log open, that thread's records go to its file only."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    owner = threading.get_ident()
     handler = logging.FileHandler(path, encoding="utf-8")
     handler.setLevel(logging.DEBUG)
     handler.setFormatter(logging.Formatter(_FORMAT))
+    handler.addFilter(_OwnRecords(owner))
     root = logging.getLogger()
-    level = root.level
-    root.addHandler(handler)
-    root.setLevel(min(level, logging.INFO) if level else logging.INFO)
+    with _run_logs_lock:
+        if not _run_logs:
+            _root_level.append(root.level)
+            root.setLevel(min(root.level, logging.INFO) if root.level else logging.INFO)
+        _run_logs[owner] = _run_logs.get(owner, 0) + 1
+        root.addHandler(handler)
     try:
         yield path
     finally:
-        root.removeHandler(handler)
-        root.setLevel(level)
+        with _run_logs_lock:
+            root.removeHandler(handler)
+            _run_logs[owner] -= 1
+            if not _run_logs[owner]:
+                del _run_logs[owner]
+            if not _run_logs:
+                root.setLevel(_root_level.pop())
         handler.close()
 
 

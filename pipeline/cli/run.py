@@ -44,6 +44,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="sync | threads | local | tcp://HOST:PORT (default $DASK_SCHEDULER_ADDRESS, else local)")
     add_missions(p, "only these mission ids (default: all)", several=False)
     p.add_argument("--workers", type=int, default=None, help="workers of threads/local (default: CPU count)")
+    p.add_argument("--deployments-at-once", type=int, default=None, metavar="N",
+                   help="deployments worked on at once on a dask cluster (default 1; more keep a large cluster "
+                        "busy, see docs/scale.md)")
     p.add_argument("--wait-s", type=float, default=0.0, metavar="SECONDS",
                    help="wait this long for another run holding a deployment's lock (default: refuse at once)")
     p.add_argument("--dashboard", action="store_true",
@@ -60,6 +63,7 @@ def _run(args: argparse.Namespace) -> int:
         raise ConfigError(f"no {DEFAULT_CATALOG}/ in {Path.cwd()}: name a descriptor (glider-replay run my.toml) "
                           "or run from a folder holding catalog/deployments/")
     summary = run(args.descriptors, out=args.out, scheduler=args.scheduler, missions=missions_of(args),
-                  lock_wait_s=args.wait_s, n_workers=args.workers, dashboard=args.dashboard)
+                  lock_wait_s=args.wait_s, n_workers=args.workers, dashboard=args.dashboard,
+                  deployments_at_once=args.deployments_at_once)
     print(summary.render(), file=sys.stdout)
     return 0 if summary.ok else 1

@@ -12,6 +12,9 @@ deployments go on.
 
 from __future__ import annotations
 
+import concurrent.futures as cf
+import contextlib
+import threading
 import time
 import traceback
 from collections.abc import Collection, Sequence
@@ -23,7 +26,7 @@ from pipeline.io import remove_stale_tmp
 from pipeline.log import console, get_logger, progress, run_log
 from pipeline.run import registry, stages
 from pipeline.run.catalog import Deployment, find_descriptors, load_descriptor
-from pipeline.run.executor import RECYCLE_DEPLOYMENT_RSS_BYTES, Executor, released_rss
+from pipeline.run.executor import IN_PROCESS, RECYCLE_DEPLOYMENT_RSS_BYTES, Executor, released_rss
 from pipeline.run.lock import deployment_lock
 from pipeline.run.manifest import HashCache, Manifest
 from pipeline.run.registry import Stage, StageContext
@@ -161,8 +164,11 @@ class _DeploymentRun:
         log.info("%s: %s", self.dep.name, stage.name)
         error = ""
         written: tuple[Path, ...] = ()
+        t_wait = time.perf_counter()
         try:
-            written = stage.run(ctx).outputs
+            with IN_PROCESS:  # one piece of the driver's own work at a time (matplotlib, HDF5)
+                t0 += time.perf_counter() - t_wait  # waiting for another deployment's is not this stage's time
+                written = stage.run(ctx).outputs
         except Exception as exc:  # reported in the summary; the other deployments still run
             error = stages.describe(exc)
             trace_log.info("%s %s failed:\n%s", self.dep.name, stage.name, traceback.format_exc())
@@ -195,30 +201,31 @@ class _DeploymentRun:
                 good.append(m)
             else:
                 stale.append((ctx, planned))
-        futures = self.executor.submit_all(stages.run_task, [(stage, ctx) for ctx, _ in stale])
-        pending = dict(zip(futures, stale))
-        done = self.executor.as_completed(pending)
-        for fut in progress(done, desc=f"{self.dep.name} {stage.name}", total=len(pending), unit="missions"):
-            ctx, planned = pending[fut]
-            m = ctx.mission
-            try:
-                res: stages.TaskResult = fut.result()
-            except Exception as exc:  # the worker died or could not run the task
-                res = stages.TaskResult(stage.name, m, 0.0, error=stages.describe(exc))
-            if hasattr(fut, "release"):  # dask: the cluster may forget the task now
-                fut.release()
-            outputs = self._declared(stage, ctx, res.outputs) if res.ok else []
-            self.manifest.record(m, stage.name, planned, outputs, self.hashes, seconds=res.seconds, error=res.error,
-                                 info=res.info)
-            if res.ok:
-                self.summary.ran.setdefault(stage.name, []).append(m)
-                good.append(m)
-            else:
-                self.summary.failed[m] = f"{stage.name}: {res.error}"
-                log.error("%s %s %s FAILED: %s (traceback in %s)", self.dep.name, m, stage.name, first_line(res.error),
-                          self.summary.log_path)
-                if res.trace:
-                    trace_log.info("%s %s %s failed:\n%s", self.dep.name, m, stage.name, res.trace)
+        with self.executor.holding():  # no recycling of the cluster under these futures
+            futures = self.executor.submit_all(stages.run_task, [(stage, ctx) for ctx, _ in stale])
+            pending = dict(zip(futures, stale))
+            done = self.executor.as_completed(pending)
+            for fut in progress(done, desc=f"{self.dep.name} {stage.name}", total=len(pending), unit="missions"):
+                ctx, planned = pending[fut]
+                m = ctx.mission
+                try:
+                    res: stages.TaskResult = fut.result()
+                except Exception as exc:  # the worker died or could not run the task
+                    res = stages.TaskResult(stage.name, m, 0.0, error=stages.describe(exc))
+                if hasattr(fut, "release"):  # dask: the cluster may forget the task now
+                    fut.release()
+                outputs = self._declared(stage, ctx, res.outputs) if res.ok else []
+                self.manifest.record(m, stage.name, planned, outputs, self.hashes, seconds=res.seconds,
+                                     error=res.error, info=res.info)
+                if res.ok:
+                    self.summary.ran.setdefault(stage.name, []).append(m)
+                    good.append(m)
+                else:
+                    self.summary.failed[m] = f"{stage.name}: {res.error}"
+                    log.error("%s %s %s FAILED: %s (traceback in %s)", self.dep.name, m, stage.name,
+                              first_line(res.error), self.summary.log_path)
+                    if res.trace:
+                        trace_log.info("%s %s %s failed:\n%s", self.dep.name, m, stage.name, res.trace)
         self.hashes.save()
         n_run = len(pending)
         pending.clear()  # no future is held past this point: recycling the cluster loses nothing
@@ -330,7 +337,7 @@ def run_one(dep: Deployment, executor: Executor, missions: Collection[str] | Non
 
 def run(descriptors: Sequence[Path | Deployment], out: Path | None = None, scheduler: str | None = None,
         missions: Collection[str] | None = None, *, lock_wait_s: float = 0.0,
-        n_workers: int | None = None, dashboard: bool = False) -> RunSummary:
+        n_workers: int | None = None, dashboard: bool = False, deployments_at_once: int | None = None) -> RunSummary:
     """Run every stage of every deployment.
 
     Parameters
@@ -350,6 +357,9 @@ def run(descriptors: Sequence[Path | Deployment], out: Path | None = None, sched
         Workers of the ``threads`` / ``local`` executors (default: the CPU count).
     dashboard : bool
         Serve the ``local`` cluster's dask dashboard (on 127.0.0.1:8787; default: none).
+    deployments_at_once : int, optional
+        Deployments worked on at once, on a dask cluster (default
+        :data:`pipeline.run.executor.DEPLOYMENTS_AT_ONCE`, one; more keep a large cluster busy).
 
     Returns
     -------
@@ -366,17 +376,54 @@ def run(descriptors: Sequence[Path | Deployment], out: Path | None = None, sched
         except PipelineError as exc:
             summary.deployments.append(DeploymentSummary(Path(d).stem, str(d), error=str(exc)))
     with Executor(scheduler, n_workers, dashboard=dashboard) as executor:
-        for item in items:
-            try:
-                dep = item if isinstance(item, Deployment) else load_descriptor(item)
-            except PipelineError as exc:
-                summary.deployments.append(DeploymentSummary(Path(item).stem, str(item), error=str(exc)))
-                continue
-            if out is not None:
-                dep = dep.with_output(Path(out))
-            summary.deployments.append(run_one(dep, executor, missions, lock_wait_s, strict=len(items) == 1))
-            if item is not items[-1]:  # the next deployment's peak is its own, not the sum of all
-                released_rss()  # the driver's too: a report's figures, lone tasks run here
-                executor.recycle(RECYCLE_DEPLOYMENT_RSS_BYTES, release=True)
+        one = _OneDeployment(executor, out, missions, lock_wait_s, strict=len(items) == 1)
+        at_once = min(executor.deployments_at_once(deployments_at_once), len(items)) or 1
+        pool = cf.ThreadPoolExecutor(at_once, thread_name_prefix="deployment")
+        try:
+            summary.deployments += pool.map(one, items)  # in the descriptors' order
+        except BaseException:  # Ctrl-C: the deployments running stop at their next task or stage
+            executor.close()
+            raise
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
     summary.seconds = time.perf_counter() - t0
     return summary
+
+
+@dataclass
+class _OneDeployment:
+    """Load and run one descriptor (several at once, in driver threads: ``run``). Two
+    descriptors writing one folder (the deployment's, or the archive simulated for a seed) run
+    one after the other."""
+
+    executor: Executor
+    out: Path | None
+    missions: Collection[str] | None
+    lock_wait_s: float
+    strict: bool
+    _folders: dict[Path, threading.Lock] = field(default_factory=dict)
+    _guard: threading.Lock = field(default_factory=threading.Lock)
+
+    def __call__(self, item: Path | Deployment) -> DeploymentSummary:
+        try:
+            dep = item if isinstance(item, Deployment) else load_descriptor(item)
+        except PipelineError as exc:
+            return DeploymentSummary(Path(item).stem, str(item), error=str(exc))
+        if self.out is not None:
+            dep = dep.with_output(Path(self.out))
+        # its folder, and the generated inputs it shares with other simulated deployments of its
+        # seed: run_one clears both of an interrupted run's temporary files
+        folders = sorted({dep.deployment_dir.resolve(), *([dep.generated_dir.resolve()] if dep.simulate else [])})
+        with self._guard:
+            locks = [self._folders.setdefault(f, threading.Lock()) for f in folders]
+        with contextlib.ExitStack() as held:
+            for lock in locks:  # in one order: no two threads wait on each other
+                held.enter_context(lock)
+            summary = run_one(dep, self.executor, self.missions, self.lock_wait_s, strict=self.strict)
+        # the next deployment's peak is its own, not the sum of all: the driver hands back the
+        # heap a report's figures or lone tasks left, the workers their caches (once no other
+        # deployment holds tasks on them)
+        with IN_PROCESS:
+            released_rss()
+        self.executor.recycle(RECYCLE_DEPLOYMENT_RSS_BYTES, release=True)
+        return summary

@@ -19,13 +19,21 @@ replacing the whole cluster between stages (:meth:`Executor.recycle`), never by 
 workers while futures are held, so no finished task is lost and recomputed. Every wait has a
 timeout: :meth:`Executor.as_completed` polls, and a cluster that has had no worker for
 :data:`LOST_AFTER_S` seconds fails the tasks it still holds, naming them.
+
+Several driver threads may share one executor (deployments side by side, ``--deployments-at-once``,
+:data:`DEPLOYMENTS_AT_ONCE`): the cluster is started once, it is recycled only while no thread
+holds futures (:meth:`Executor.holding`), and work run in the driver process itself (deployment
+stages, lone tasks) takes :data:`IN_PROCESS` first, one piece at a time (matplotlib and HDF5 are
+not thread-safe).
 """
 
 from __future__ import annotations
 
 import concurrent.futures as cf
+import contextlib
 import logging
 import os
+import threading
 import time
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any
@@ -55,6 +63,17 @@ POLL_S = 5.0
 LOST_AFTER_S = 60.0
 #: starting, querying and closing the cluster (s)
 CLUSTER_TIMEOUT_S = 60.0
+#: deployments a run works on at once on a dask cluster (``local``, ``tcp://``; ``sync`` and
+#: ``threads`` run one at a time). More keep a large cluster busy: while one deployment runs its
+#: deployment stages in the driver (the report, og1) or waits at a stage barrier for its slowest
+#: mission, the others' tasks use the workers it leaves idle. On 2 cores it does not pay (the
+#: CPUs are already busy): the shared catalog took 247.5, 263.5 and 274.3 s two at a time against
+#: 257.4, 376.3 and 273.4 s one at a time in the runs beside them, and peaked at 2198-2307 MiB
+#: instead of 2062-2115 (a worker keeps its caches while another deployment holds tasks on it),
+#: so the default is one
+DEPLOYMENTS_AT_ONCE = 1
+#: held by whatever runs in the driver process itself: a deployment stage, a lone mission task
+IN_PROCESS = threading.RLock()
 
 
 def resolve_scheduler(scheduler: str | None) -> str:
@@ -73,7 +92,8 @@ class _Deferred:
 
     def result(self) -> Any:
         if not self._done:
-            self._value, self._done = self._fn(*self._args), True
+            with IN_PROCESS:
+                self._value, self._done = self._fn(*self._args), True
         return self._value
 
 
@@ -128,44 +148,73 @@ class Executor:
         self._client = None
         self._cluster = None
         self._started = False  # a cluster ran once: later lone tasks go to a cluster too
+        self._lock = threading.RLock()  # starting, recycling and closing; the count of holders
+        self._holders = 0  # driver threads between their first submit and their last result
+        self._closed = False  # closed (the run was interrupted): nothing more is submitted
+
+    def deployments_at_once(self, asked: int | None = None) -> int:
+        """How many deployments the driver runs side by side on this executor: ``asked`` (default
+        :data:`DEPLOYMENTS_AT_ONCE`) on a dask cluster, one on ``sync`` and ``threads``."""
+        n = DEPLOYMENTS_AT_ONCE if asked is None else asked
+        if n < 1:
+            raise ConfigError(f"--deployments-at-once must be >= 1, got {n}")
+        return 1 if self.scheduler in ("sync", "threads") else n
+
+    @contextlib.contextmanager
+    def holding(self) -> Iterator[None]:
+        """Mark the block in which the calling thread submits tasks and waits for them: the
+        cluster is not recycled meanwhile (:meth:`recycle` in another thread leaves it be)."""
+        with self._lock:
+            self._holders += 1
+        try:
+            yield
+        finally:
+            with self._lock:
+                self._holders -= 1
+
+    def _check_open(self) -> None:
+        if self._closed:
+            raise PipelineError("the run was interrupted: no more tasks are started (the next run does them)")
 
     def _start(self) -> None:
-        if self.scheduler == "threads" and self._pool is None:
-            self._pool = cf.ThreadPoolExecutor(self.n_workers, thread_name_prefix="glider-replay")
-        elif self.scheduler not in ("sync", "threads") and self._client is None:
-            from distributed import Client, LocalCluster
+        with self._lock:
+            self._check_open()
+            if self.scheduler == "threads" and self._pool is None:
+                self._pool = cf.ThreadPoolExecutor(self.n_workers, thread_name_prefix="glider-replay")
+            elif self.scheduler not in ("sync", "threads") and self._client is None:
+                from distributed import Client, LocalCluster
 
-            adopt("distributed", "tornado", "bokeh")  # their records go to the run's log file, not the console
-            for name in ("distributed", "tornado", "bokeh"):  # their INFO chatter drowns the stages' log
-                logging.getLogger(name).setLevel(logging.WARNING)
-            if self.scheduler == "local":
-                # a runaway mission is killed by its nanny and fails after one retry; the others go on
-                conf = {"distributed.scheduler.allowed-failures": 1}
-                if not self.dashboard:
-                    conf["distributed.scheduler.http.routes"] = []
-                with dask.config.set(conf):
-                    self._cluster = LocalCluster(
-                        n_workers=self.n_workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                        security=True, memory_limit=WORKER_MEMORY_LIMIT, silence_logs=logging.CRITICAL,
-                        # (workers' stderr is the console) dask always starts the scheduler's HTTP
-                        # server: without --dashboard it gets a random local port, no route and no
-                        # Bokeh dashboard
-                        dashboard_address="127.0.0.1:8787" if self.dashboard else "127.0.0.1:0",
-                        scheduler_kwargs={"dashboard": self.dashboard}, worker_dashboard_address=None)
-                self._client = Client(self._cluster, set_as_default=False, timeout=CLUSTER_TIMEOUT_S)
-                if self.dashboard:
-                    log.info("dask dashboard: %s", self._cluster.dashboard_link)
-                self._started = True
-            else:
-                try:
-                    self._client = Client(self.scheduler, timeout="20s", set_as_default=False)
-                except OSError as exc:
-                    raise ConfigError(f"--scheduler {self.scheduler}: cannot reach the dask scheduler ({exc}); "
-                                      "start it (`dask scheduler`) or check the address") from None
-            # progress inside a mission, from the workers, printed here (pipeline.log.progress)
-            self._client.subscribe_topic(PROGRESS_TOPIC, lambda event: console("%s", event[1]))
-            log.info("dask: %s, %d workers", self._client.scheduler.address,
-                     len(self._client.scheduler_info()["workers"]))
+                adopt("distributed", "tornado", "bokeh")  # their records go to the run's log file, not the console
+                for name in ("distributed", "tornado", "bokeh"):  # their INFO chatter drowns the stages' log
+                    logging.getLogger(name).setLevel(logging.WARNING)
+                if self.scheduler == "local":
+                    # a runaway mission is killed by its nanny and fails after one retry; the others go on
+                    conf = {"distributed.scheduler.allowed-failures": 1}
+                    if not self.dashboard:
+                        conf["distributed.scheduler.http.routes"] = []
+                    with dask.config.set(conf):
+                        self._cluster = LocalCluster(
+                            n_workers=self.n_workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                            security=True, memory_limit=WORKER_MEMORY_LIMIT, silence_logs=logging.CRITICAL,
+                            # (workers' stderr is the console) dask always starts the scheduler's HTTP
+                            # server: without --dashboard it gets a random local port, no route and no
+                            # Bokeh dashboard
+                            dashboard_address="127.0.0.1:8787" if self.dashboard else "127.0.0.1:0",
+                            scheduler_kwargs={"dashboard": self.dashboard}, worker_dashboard_address=None)
+                    self._client = Client(self._cluster, set_as_default=False, timeout=CLUSTER_TIMEOUT_S)
+                    if self.dashboard:
+                        log.info("dask dashboard: %s", self._cluster.dashboard_link)
+                    self._started = True
+                else:
+                    try:
+                        self._client = Client(self.scheduler, timeout="20s", set_as_default=False)
+                    except OSError as exc:
+                        raise ConfigError(f"--scheduler {self.scheduler}: cannot reach the dask scheduler ({exc}); "
+                                          "start it (`dask scheduler`) or check the address") from None
+                # progress inside a mission, from the workers, printed here (pipeline.log.progress)
+                self._client.subscribe_topic(PROGRESS_TOPIC, lambda event: console("%s", event[1]))
+                log.info("dask: %s, %d workers", self._client.scheduler.address,
+                         len(self._client.scheduler_info()["workers"]))
 
     def submit(self, fn: Callable, *args: Any):
         """Schedule ``fn(*args)``; returns a future (``.result()``)."""
@@ -193,19 +242,23 @@ class Executor:
         little). Returns the results in the order of ``calls``; when calls fail, the first
         failure is raised after every call came back."""
         calls = list(calls)
-        if self._client is None or len(calls) < 2:
-            return serial_map(fn, calls)
-        futures = [self._client.submit(fn, *args, pure=False) for args in calls]
-        order = {id(f): i for i, f in enumerate(futures)}
-        results: list = [None] * len(calls)
-        errors: list[Exception] = []
-        for f in self.as_completed(futures):  # every one waited for (a lost cluster is then closed)
-            try:
-                results[order[id(f)]] = f.result()
-            except Exception as exc:  # a failed or lost task (no worker left): raised once all are back
-                errors.append(exc)
-            if hasattr(f, "release"):
-                f.release()
+        with self.holding():
+            self._check_open()
+            client = self._client
+            if client is None or len(calls) < 2:
+                return serial_map(fn, calls)
+            # ahead of the mission tasks queued by another deployment: the driver waits for these
+            futures = [client.submit(fn, *args, pure=False, priority=1) for args in calls]
+            order = {id(f): i for i, f in enumerate(futures)}
+            results: list = [None] * len(calls)
+            errors: list[Exception] = []
+            for f in self.as_completed(futures):  # every one waited for (a lost cluster is then closed)
+                try:
+                    results[order[id(f)]] = f.result()
+                except Exception as exc:  # a failed or lost task (no worker left): raised once all are back
+                    errors.append(exc)
+                if hasattr(f, "release"):
+                    f.release()
         if errors:
             raise errors[0]
         return results
@@ -258,45 +311,56 @@ class Executor:
         (:func:`released_rss`, keeping its caches), and what it holds then is compared.
         ``release``: every worker first also drops its caches (between deployments: a warm worker
         saves the next deployment its imports). Returns the addresses of the workers above
-        the limit (a ``tcp://`` cluster is never touched)."""
-        if self._cluster is None:
-            return []
-        try:
-            if release:
-                rss = self._client.run(released_rss)
-            else:  # the workers' memory as their last heartbeat told the scheduler (no wait on a worker)
-                rss = {a: w["metrics"]["memory"] for a, w in self._client.scheduler_info(n_workers=-1)["workers"].items()}
-                if any(b > above_bytes for b in rss.values()):
-                    # freed heap the allocator kept is often most of it (after a large replay:
-                    # 120-170 MiB); handed back, the worker keeps its warm imports and caches
-                    rss = self._client.run(released_rss, False)
-            big = sorted(a for a, b in rss.items() if b > above_bytes)
-        except Exception as exc:  # a cluster that cannot answer is replaced as well
-            log.warning("dask workers did not report their memory (%s); replacing the cluster", exc)
-            big = ["?"]
-        if big:
-            log.info("replacing the dask cluster: %d worker(s) above %d MiB", len(big), above_bytes // 2**20)
-            self._close_dask()
-        return big
+        the limit (a ``tcp://`` cluster is never touched). While another thread holds futures
+        (:meth:`holding`), nothing is replaced and no cache dropped: the workers only hand back
+        their freed heap."""
+        with self._lock:
+            if self._cluster is None:
+                return []
+            try:
+                if release:  # caches are dropped only under nobody's tasks; freed heap is handed back
+                    rss = self._client.run(released_rss, not self._holders)
+                else:  # the workers' memory as their last heartbeat told the scheduler (no wait on a worker)
+                    rss = {a: w["metrics"]["memory"]
+                           for a, w in self._client.scheduler_info(n_workers=-1)["workers"].items()}
+                    if any(b > above_bytes for b in rss.values()):
+                        # freed heap the allocator kept is often most of it (after a large replay:
+                        # 120-170 MiB); handed back, the worker keeps its warm imports and caches
+                        rss = self._client.run(released_rss, False)
+                big = sorted(a for a, b in rss.items() if b > above_bytes)
+            except Exception as exc:  # a cluster that cannot answer is replaced as well
+                log.warning("dask workers did not report their memory (%s); replacing the cluster", exc)
+                big = ["?"]
+            if big and self._holders:
+                log.info("%d dask worker(s) above %d MiB; the cluster stays while another deployment holds "
+                         "tasks on it (the next recycle looks again)", len(big), above_bytes // 2**20)
+                return []
+            if big:
+                log.info("replacing the dask cluster: %d worker(s) above %d MiB", len(big), above_bytes // 2**20)
+                self._close_dask()
+            return big
 
     def _close_dask(self) -> None:
-        if self._client is not None and self._cluster is not None:  # what the workers logged (not the console)
-            try:
-                for worker, records in self._client.get_worker_logs().items():
-                    for level, msg in records:
-                        log.debug("worker %s: %s %s", worker, level, msg)
-            except Exception as exc:  # a worker already gone: its log is lost, the run is not
-                log.debug("worker logs not collected: %s", exc)
-        for obj in (self._client, self._cluster):
-            if obj is not None:
+        with self._lock:
+            if self._client is not None and self._cluster is not None:  # what the workers logged (not the console)
                 try:
-                    obj.close(timeout=CLUSTER_TIMEOUT_S)
-                except Exception as exc:  # a broken cluster is abandoned, not waited for
-                    log.warning("closing dask %s: %s", type(obj).__name__, exc)
-        self._client = self._cluster = None
+                    for worker, records in self._client.get_worker_logs().items():
+                        for level, msg in records:
+                            log.debug("worker %s: %s %s", worker, level, msg)
+                except Exception as exc:  # a worker already gone: its log is lost, the run is not
+                    log.debug("worker logs not collected: %s", exc)
+            for obj in (self._client, self._cluster):
+                if obj is not None:
+                    try:
+                        obj.close(timeout=CLUSTER_TIMEOUT_S)
+                    except Exception as exc:  # a broken cluster is abandoned, not waited for
+                        log.warning("closing dask %s: %s", type(obj).__name__, exc)
+            self._client = self._cluster = None
 
     def close(self) -> None:
-        """Stop what this executor started (an external ``tcp://`` cluster keeps running)."""
+        """Stop what this executor started (an external ``tcp://`` cluster keeps running); later
+        submits raise :class:`PipelineError`."""
+        self._closed = True
         if self._pool is not None:
             self._pool.shutdown(wait=True)
             self._pool = None

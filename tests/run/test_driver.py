@@ -359,3 +359,31 @@ def test_mission_removed_from_the_archive_is_pruned(root):
     assert ran(s)["aggregate"] == [DEPLOYMENT]
     moved = {m for m, d in _forecast_digests(root).items() if before.get(m) != d}
     assert set(ran(s).get("replay", [])) == moved  # only where the fleet forecasts lost the mission's dives
+
+
+def _log_span(path: Path) -> tuple[str, str]:
+    stamps = [line[:23] for line in path.read_text().splitlines() if line[:4].isdigit()]
+    return stamps[0], stamps[-1]
+
+
+def test_two_deployments_at_once_on_a_local_cluster_equal_sync_and_keep_their_logs_apart(base, fresh):
+    """``--deployments-at-once 2`` on a ``local`` cluster (the driver's threads share it): each
+    deployment comes out as the ``sync`` reference, and each log file holds its own deployment."""
+    root = fresh
+    (root / "copy.toml").write_text(  # the same archive and ocean as another deployment
+        'name = "tiny-copy"\narchive = "out/_generated/seed-7/tiny/archive"\noutput = "out"\n'
+        '[ocean]\nname = "tiny-model"\nlocation = "glob"\npath = "out/_generated/seed-7/tiny/ocean/*.nc"\n')
+    s = run([root / "desc.toml", root / "copy.toml"], scheduler="local", n_workers=2, deployments_at_once=2)
+    assert s.ok, s.render()
+    assert [d.name for d in s.deployments] == ["tiny", "tiny-copy"]
+    assert_same_tables(clean(base), root / "out" / "tiny")
+    tiny, copy = (root / "out" / n / "logs" / "run.log" for n in ("tiny", "tiny-copy"))
+    (a0, a1), (b0, b1) = _log_span(tiny), _log_span(copy)
+    assert a0 < b1 and b0 < a1, "the two deployments did not run at the same time"
+    assert "tiny-copy" not in tiny.read_text()
+    assert "tiny " not in copy.read_text() and "tiny:" not in copy.read_text()
+    for t in ("replay", "tracks"):  # the copy's are the same but for the deployment's name
+        for p in sorted((root / "out" / "tiny" / t).glob("*.parquet")):
+            a, b = (pq.read_table(f).to_pandas().drop(columns="deployment", errors="ignore")
+                    for f in (p, root / "out" / "tiny-copy" / t / p.name))
+            pd.testing.assert_frame_equal(a, b, check_exact=False, rtol=1e-9, atol=0.0, obj=str(p))

@@ -10,7 +10,7 @@ import time
 
 import pytest
 
-from pipeline.errors import ConfigError, LockedError
+from pipeline.errors import ConfigError, LockedError, PipelineError
 from pipeline.run.executor import Executor, released_rss, resolve_scheduler
 from pipeline.run.lock import deployment_lock
 from pipeline.run.manifest import HashCache, Manifest, code_version, tool_versions
@@ -234,3 +234,38 @@ def test_local_cluster_is_private_and_serves_no_dashboard():
             with pytest.raises(urllib.error.HTTPError, match="404"):
                 urllib.request.urlopen(f"http://127.0.0.1:{sched.http_server.port}{route}", timeout=10)
     assert ex._cluster is None and ex._client is None  # closed with the executor
+
+
+def test_recycle_leaves_the_cluster_while_another_thread_holds_tasks():
+    """Two deployments at once: one finishing a stage must not replace the cluster, nor drop the
+    workers' caches, under the tasks of the other; once nobody holds tasks, it does."""
+    with Executor("local", n_workers=1) as ex:
+        before = ex.submit(os.getpid).result()
+        inside, leave = threading.Event(), threading.Event()
+
+        def other_deployment() -> None:
+            with ex.holding():
+                inside.set()
+                leave.wait(60)
+
+        t = threading.Thread(target=other_deployment)
+        t.start()
+        inside.wait(60)
+        assert ex.recycle(0) == [] and ex.recycle(0, release=True) == []
+        assert ex.submit(os.getpid).result() == before  # the same worker: nothing was replaced
+        leave.set()
+        t.join()
+        assert len(ex.recycle(0)) == 1
+        assert ex.submit(os.getpid).result() != before
+
+
+def test_a_closed_executor_starts_no_more_tasks():
+    """After an interrupt the driver closes the executor: a deployment still running in another
+    thread gets an error at its next stage, not a fresh cluster."""
+    ex = Executor("local", n_workers=1)
+    ex.close()
+    with pytest.raises(PipelineError, match="interrupted"):
+        ex.submit(os.getpid)
+    with pytest.raises(PipelineError, match="interrupted"):
+        ex.map(os.getpid, [(), ()])
+    assert ex._client is None
