@@ -142,7 +142,11 @@ def mission_map(rows: pd.DataFrame, tracks: pd.DataFrame | None, aims: pd.DataFr
     layers = _aim_layers(rows, aims)
     box = _with_coast(_box(rows, tracks, layers))
     if tracks is not None and len(tracks):
-        lines = [tr[["lon_deg", "lat_deg"]].to_numpy(float) for _, tr in tracks.groupby("segment_id")]
+        # one line per segment, in segment order, each in its rows' order (a groupby cost 0.2 s a map)
+        seg = tracks["segment_id"].to_numpy()
+        order = np.argsort(seg, kind="stable")
+        xy = tracks[["lon_deg", "lat_deg"]].to_numpy(float)[order]
+        lines = np.split(xy, np.flatnonzero(np.diff(seg[order])) + 1)
         ax.add_collection(LineCollection(lines, colors="0.7", linewidths=0.6, zorder=1,
                                          label="replayed flight towards A_ocean"))
     fixes = pd.concat([rows[["start_time_utc", "start_lon_deg", "start_lat_deg"]].set_axis(["t", "lon", "lat"], axis=1),
