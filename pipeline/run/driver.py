@@ -401,8 +401,8 @@ class _OneDeployment:
     missions: Collection[str] | None
     lock_wait_s: float
     strict: bool
-    _folders: dict[Path, threading.Lock] = field(default_factory=dict)
-    _guard: threading.Lock = field(default_factory=threading.Lock)
+    _folders: dict[Path, threading.Lock] = field(default_factory=dict, init=False)
+    _guard: threading.Lock = field(default_factory=threading.Lock, init=False)
 
     def __call__(self, item: Path | Deployment) -> DeploymentSummary:
         try:
