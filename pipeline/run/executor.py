@@ -328,8 +328,8 @@ class Executor:
                         # 120-170 MiB); handed back, the worker keeps its warm imports and caches
                         rss = self._client.run(released_rss, False)
                 big = sorted(a for a, b in rss.items() if b > above_bytes)
-            except Exception as exc:  # a cluster that cannot answer is replaced as well
-                log.warning("dask workers did not report their memory (%s); replacing the cluster", exc)
+            except Exception as exc:  # a cluster that cannot answer is replaced as well (below)
+                log.warning("dask workers did not report their memory (%s)", exc)
                 big = ["?"]
             if big and self._holders:
                 log.info("%d dask worker(s) above %d MiB; the cluster stays while another deployment holds "
