@@ -219,7 +219,7 @@ def replay_segments(seg: pd.DataFrame, ocean: OceanReader | None, params: Replay
 
     steer = segment_residuals(steering if steering is not None else empty_frame(STEERING), seg["segment_id"].to_numpy())
     dive = seg["is_dive"].to_numpy(bool)
-    out = seg[SEGMENTS.names].copy()
+    ukf = ukf_ellipses(r_o, b_o, depth, pitch, speed, params, prefix="ukf")
     extra = {
         "aim_glider_lat_deg": gl.lat_deg, "aim_glider_lon_deg": gl.lon_deg,
         "aim_ocean_lat_deg": oc.lat_deg, "aim_ocean_lon_deg": oc.lon_deg,
@@ -235,7 +235,7 @@ def replay_segments(seg: pd.DataFrame, ocean: OceanReader | None, params: Replay
         "speed_used_mps": speed, "pitch_used_deg": pitch, "max_depth_used_m": depth,
         "current_correction": correction, "current_correction_source": correction_src,
         "onboard_speed_mps": u_onboard,
-        **ukf_ellipses(r_o, b_o, depth, pitch, speed, params, prefix="ukf"),
+        **ukf, "ukf_bearing_error_deg": np.degrees(np.arctan2(ukf["ukf_semi_major_m"], r_o)),
         **dr_check(seg, u_onboard, speed, depth, pitch, params),
         "ocean_source": np.full(n, "" if ocean is None else str(getattr(ocean, "name", type(ocean).__name__)),
                                 dtype=object),
@@ -252,10 +252,11 @@ def replay_segments(seg: pd.DataFrame, ocean: OceanReader | None, params: Replay
             "pred_glider_outside_ocean": pg_outside,
         }) if n else np.zeros(0, dtype=object),
     }
-    for name, values in extra.items():
-        out[name] = values
-    out["ukf_bearing_error_deg"] = np.degrees(np.arctan2(out["ukf_semi_major_m"], r_o))
-    return out[REPLAY.names].reset_index(drop=True), tracks, aims_table(ctx, aims)
+    # joined in one step (inserted one by one, each insert copied the column index); the
+    # segments' own current_correction(_source) are replaced by the resolved ones
+    kept = [name for name in SEGMENTS.names if name not in extra]
+    out = pd.concat([seg[kept].reset_index(drop=True), pd.DataFrame(extra)], axis=1)
+    return out[REPLAY.names], tracks, aims_table(ctx, aims)
 
 
 def _tracks(seg: pd.DataFrame, flight, m: int, time_step_s: float) -> pd.DataFrame:
