@@ -10,6 +10,7 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
@@ -97,12 +98,13 @@ def write_arrow(table: pa.Table, path: str | os.PathLike) -> Path:
 def _arrow_table(df: pd.DataFrame, schema: pa.Schema) -> pa.Table:
     """``df`` as an Arrow table of ``schema`` with pandas' metadata (what ``to_pandas`` restores
     the dtypes from). That metadata depends only on the columns' names and dtypes (and, for
-    object columns, on their values), so it is made once per table layout, then the columns are
-    converted one by one: pandas' per-frame bookkeeping was most of the cost of ingest's many
-    small partitions."""
-    dtypes = tuple(df[n].dtype for n in schema.names)
+    object columns, on their values, unless there are none), so it is made once per table layout, then the columns are
+    converted one by one (:func:`_values`): pandas' per-frame bookkeeping was most of the cost
+    of ingest's many small partitions."""
+    by_name = dict(zip(df.columns, df.dtypes))
+    dtypes = tuple(by_name[n] for n in schema.names)
     key = (schema, tuple(map(str, dtypes)))
-    cacheable = not any(d == object for d in dtypes)
+    cacheable = not len(df) or not any(d == object for d in dtypes)  # no values, nothing to infer
     meta = _PANDAS_METADATA.get(key) if cacheable else None
     if meta is None:
         table = pa.Table.from_pandas(df[schema.names], schema=schema, preserve_index=False)
@@ -111,11 +113,18 @@ def _arrow_table(df: pd.DataFrame, schema: pa.Schema) -> pa.Table:
         return table
     if not len(df):
         return schema.empty_table().replace_schema_metadata(meta)
-    arrays = [pa.array(df[f.name], type=f.type, from_pandas=True) for f in schema]
+    arrays = [pa.array(_values(df[f.name]), type=f.type, from_pandas=True) for f in schema]
     return pa.Table.from_arrays(arrays, schema=schema.with_metadata(meta))
 
 
 _PANDAS_METADATA: dict = {}
+
+
+def _values(col: pd.Series):
+    """A column in the form Arrow converts fastest: a numeric or boolean numpy column as its
+    ndarray (a quarter of the cost of converting the Series; NaN still becomes null), the others
+    (strings, UTC times, nullable) as the Series."""
+    return col.to_numpy() if isinstance(col.dtype, np.dtype) and col.dtype.kind in "fiub" else col
 
 
 def read_table(path: str | os.PathLike) -> pd.DataFrame:
