@@ -1,6 +1,7 @@
 """The whole shared catalog from nothing (issue 19, item 3): ``python -m pipeline run
 catalog/shared`` (16 real deployments, about 810 segments) in a fresh process and output folder,
-then a no-op re-run; wall time, peak resident memory of the process tree (driver + dask workers)
+then a no-op re-run; wall time, peak memory of the process tree (driver + dask workers;
+:class:`bench.run.Peak`)
 and, per stage, where the time goes (``bench/_stages.py``).
 
 Targets on 2 cores: the run < 90 s, the fixed cost per mission (all mission stages) < 0.3 s, peak
@@ -41,5 +42,5 @@ def main() -> None:
     fixed = sum(r.fixed_s for r in rows if r.level == "mission")
     print(f"shared catalog from nothing: {wall_s:6.1f} s (target < {TARGET_S:.0f} s: {_mark(wall_s < TARGET_S)}); "
           f"fixed cost per mission {fixed:.2f} s (target < {TARGET_FIXED_S}: {_mark(fixed < TARGET_FIXED_S)}); "
-          f"peak {peak / 2**20:.0f} MiB (target < {TARGET_MIB} MiB: {_mark(peak / 2**20 < TARGET_MIB)})")
-    print(f"no-op re-run: {noop_s:.1f} s, peak {noop_peak / 2**20:.0f} MiB")
+          f"peak {peak} (target < {TARGET_MIB} MiB: {_mark(peak.mib < TARGET_MIB)})")
+    print(f"no-op re-run: {noop_s:.1f} s, peak {noop_peak}")

@@ -1,8 +1,8 @@
 """Orchestration benchmark (issue 8): the demo deployment end to end from nothing (all stages,
 including generating it), a no-op re-run, and a re-run after one mission's input changed, as a
 fraction of the full run. Each run is ``python -m pipeline run`` in a fresh process with the
-default scheduler (a dask LocalCluster); peak memory is the resident set of the whole process
-tree (driver + workers), sampled every 0.1 s.
+default scheduler (a dask LocalCluster); peak memory is that of the whole process tree (driver +
+workers; :class:`Peak`), sampled every 0.1 s.
 
 Targets: full run < 180 s on 2 cores, no-op < 5 s, one of N missions < 2/N of the full run plus
 fixed start-up (the no-op run's time: process start, imports, manifest checks), peak memory < 2 GB.
@@ -19,6 +19,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import psutil
@@ -45,23 +46,56 @@ def perturb_fix(path: Path) -> None:
     path.write_bytes(data[: m.start(2)] + digit + data[m.end(2):])
 
 
-def timed_run(args: list[str]) -> tuple[float, float, str]:
-    """Wall time (s), peak resident memory of the process tree (bytes) and stdout of a run."""
+@dataclass(frozen=True)
+class Peak:
+    """Peak memory of a process tree (bytes), sampled. ``pss``: the proportional set sizes summed
+    (a page shared by k processes counts 1/k in each), the memory the tree holds, which the
+    targets are about; ``rss``: the resident sets summed, which counts a shared page (the
+    libraries every worker maps, the imports a forked worker shares with its fork server) once
+    per process. Where the platform reports no PSS, both are the resident sets."""
+
+    pss: int
+    rss: int
+
+    @property
+    def mib(self) -> float:
+        return self.pss / 2**20
+
+    def __str__(self) -> str:
+        return f"{self.mib:.0f} MiB (resident sets summed: {self.rss / 2**20:.0f} MiB)"
+
+
+def _memory(p: psutil.Process) -> tuple[int, int]:
+    try:
+        m = p.memory_full_info()
+        return getattr(m, "pss", m.rss), m.rss
+    except psutil.AccessDenied:
+        rss = p.memory_info().rss
+        return rss, rss
+
+
+def timed_run(args: list[str]) -> tuple[float, Peak, str]:
+    """Wall time (s), peak memory of the process tree and stdout of a run."""
     t0 = time.perf_counter()
     proc = subprocess.Popen([sys.executable, "-m", "pipeline", "run", *args], cwd=ROOT,
                             stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
-    root, peak = psutil.Process(proc.pid), 0
+    root, pss, rss = psutil.Process(proc.pid), 0, 0
     while proc.poll() is None:
+        now = [0, 0]
         try:
-            procs = [root, *root.children(recursive=True)]
-            peak = max(peak, sum(p.memory_info().rss for p in procs if p.is_running()))
+            for p in [root, *root.children(recursive=True)]:
+                try:
+                    now = [a + b for a, b in zip(now, _memory(p))]
+                except psutil.NoSuchProcess:  # ended while sampled
+                    pass
         except psutil.Error:
             pass
+        pss, rss = max(pss, now[0]), max(rss, now[1])
         time.sleep(0.1)
     out = proc.stdout.read().decode()
     if proc.returncode != 0:
         raise RuntimeError(f"run {' '.join(args)} failed ({proc.returncode}):\n{out}")
-    return time.perf_counter() - t0, peak, out
+    return time.perf_counter() - t0, Peak(pss, rss), out
 
 
 def main() -> None:
@@ -94,8 +128,7 @@ def main() -> None:
     verdict = "met" if one_s < 2 / n * full_s + start_s else "missed"
     print(f"one mission changed ({', '.join(changed)} replayed):   {one_s:6.1f} s   = {one_s / full_s:.2f} of full "
           f"(target < 2/N = {2 / n:.2f} + fixed start-up {start_s / full_s:.2f}: the no-op run) -> {verdict}")
-    print(f"peak memory, process tree: full {full_mem / 2**20:.0f} MiB, no-op {noop_mem / 2**20:.0f} MiB, "
-          f"one mission {one_mem / 2**20:.0f} MiB   (target < 2048 MiB)")
+    print(f"peak memory, process tree: full {full_mem}, no-op {noop_mem}, one mission {one_mem}   (target < 2048 MiB)")
     print("one-mission re-run: " + "\n".join(one_text.strip().splitlines()[:2]))
     many_deployments()
 
@@ -124,6 +157,5 @@ def many_deployments() -> None:
     with tempfile.TemporaryDirectory(prefix="bench-many-") as tmp:
         one_s, one_mem, _ = timed_run([str(descriptors[0]), "--out", f"{tmp}/one"])
         all_s, all_mem, _ = timed_run([*map(str, descriptors), "--out", f"{tmp}/all"])
-    print(f"peak memory, process tree: {MANY[0]} alone {one_mem / 2**20:.0f} MiB ({one_s:.0f} s); "
-          f"{len(MANY)} deployments in one run {all_mem / 2**20:.0f} MiB ({all_s:.0f} s)   "
-          f"(target < 2048 MiB, and about the same)")
+    print(f"peak memory, process tree: {MANY[0]} alone {one_mem} ({one_s:.0f} s); "
+          f"{len(MANY)} deployments in one run {all_mem} ({all_s:.0f} s)   (target < 2048 MiB, and about the same)")
