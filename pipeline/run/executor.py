@@ -32,6 +32,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 import contextlib
 import logging
+import multiprocessing
 import os
 import threading
 import time
@@ -53,10 +54,23 @@ WORKER_MEMORY_LIMIT = "4GiB"
 #: worker's memory grows with the number of missions it has run rather than with the largest one
 RECYCLE_RSS_BYTES = 640 * 2**20
 #: the same between deployments, measured after the worker dropped its caches (the UKF's depth
-#: nodes) and gave its freed heap back to the OS (:func:`released_rss`): what stays is the
-#: imported libraries and compiled kernels (about 460 MiB for a worker that ran every stage),
-#: which the next deployment would load again; more is memory a mission left behind
-RECYCLE_DEPLOYMENT_RSS_BYTES = 512 * 2**20
+#: nodes) and gave its freed heap back to the OS (:func:`released_rss`). What stays is the
+#: imported libraries and compiled kernels (520-570 MiB for a worker that ran every stage), which
+#: a fresh worker loads again in its first tasks; at the old 512 MiB, whether the cluster was
+#: replaced after a deployment depended on a few MiB (docs/scale.md, "Measured")
+RECYCLE_DEPLOYMENT_RSS_BYTES = RECYCLE_RSS_BYTES
+#: how a ``local`` cluster starts its worker processes: forked from a server process that
+#: imported :data:`WORKER_PRELOAD` once (``forkserver``, where the platform has it) instead of
+#: fresh interpreters that import them again for every worker (``spawn``). The pages of those
+#: imports stay shared with the server until a worker writes them. With the limit above, the
+#: shared catalog ran in 98-99 s instead of 107-111 s, peaking 110-130 MiB higher (PSS)
+WORKER_START = "forkserver"
+#: what the fork server imports: the libraries nearly every stage needs, whose import costs the
+#: most time. Not the project's own modules or xarray: Python objects are written as they are
+#: used (reference counts), so their pages would be copied into every worker anyway (with them
+#: the catalog peaked 195 MiB higher for 1.6 s less). A module that fails to import there is
+#: imported by the worker when a task needs it
+WORKER_PRELOAD = ("distributed", "numpy", "pandas", "pyarrow.parquet", "numba", "netCDF4", "pyproj")
 #: how often a wait for tasks looks at the cluster's health (s)
 POLL_S = 5.0
 #: a cluster without any worker for this long has lost the tasks it holds (s)
@@ -82,6 +96,23 @@ def resolve_scheduler(scheduler: str | None) -> str:
     if value not in SCHEDULERS and not value.startswith("tcp://"):
         raise ConfigError(f"--scheduler {value!r}: expected sync, threads, local or tcp://HOST:PORT")
     return value
+
+
+def _worker_start() -> str:
+    """:data:`WORKER_START` where this platform can start processes that way, else ``spawn``."""
+    return WORKER_START if WORKER_START in multiprocessing.get_all_start_methods() else "spawn"
+
+
+def _preload_fork_server() -> None:
+    """Have the fork server import :data:`WORKER_PRELOAD` (under the multiprocessing method of
+    the current dask config; nothing for ``spawn``). distributed sets its own preload list the
+    first time it makes its context, so it is made first and ours replaces it; a fork server
+    already running keeps what it imported."""
+    from distributed.utils import get_mp_context
+
+    ctx = get_mp_context()
+    if ctx.get_start_method() == "forkserver":
+        ctx.set_forkserver_preload(list(WORKER_PRELOAD))
 
 
 class _Deferred:
@@ -189,10 +220,12 @@ class Executor:
                     logging.getLogger(name).setLevel(logging.WARNING)
                 if self.scheduler == "local":
                     # a runaway mission is killed by its nanny and fails after one retry; the others go on
-                    conf = {"distributed.scheduler.allowed-failures": 1}
+                    conf = {"distributed.scheduler.allowed-failures": 1,
+                            "distributed.worker.multiprocessing-method": _worker_start()}
                     if not self.dashboard:
                         conf["distributed.scheduler.http.routes"] = []
                     with dask.config.set(conf):
+                        _preload_fork_server()
                         self._cluster = LocalCluster(
                             n_workers=self.n_workers, threads_per_worker=1, processes=True, host="127.0.0.1",
                             security=True, memory_limit=WORKER_MEMORY_LIMIT, silence_logs=logging.CRITICAL,
