@@ -98,9 +98,9 @@ def write_arrow(table: pa.Table, path: str | os.PathLike) -> Path:
 def _arrow_table(df: pd.DataFrame, schema: pa.Schema) -> pa.Table:
     """``df`` as an Arrow table of ``schema`` with pandas' metadata (what ``to_pandas`` restores
     the dtypes from). That metadata depends only on the columns' names and dtypes (and, for
-    object columns, on their values, unless there are none), so it is made once per table layout, then the columns are
-    converted one by one (:func:`_values`): pandas' per-frame bookkeeping was most of the cost
-    of ingest's many small partitions."""
+    object columns, on their values, unless there are none), so it is made once per table
+    layout, then the columns are converted one by one (:func:`_values`): pandas' per-frame
+    bookkeeping was most of the cost of ingest's many small partitions."""
     by_name = dict(zip(df.columns, df.dtypes))
     dtypes = tuple(by_name[n] for n in schema.names)
     key = (schema, tuple(map(str, dtypes)))
