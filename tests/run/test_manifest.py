@@ -236,6 +236,31 @@ def test_local_cluster_is_private_and_serves_no_dashboard():
     assert ex._cluster is None and ex._client is None  # closed with the executor
 
 
+def _how_started(modules: tuple[str, ...]) -> tuple[str, list[str]]:
+    """In a worker: its parent's command line, and which of ``modules`` it has imported."""
+    import sys
+
+    import psutil
+
+    return " ".join(psutil.Process(os.getppid()).cmdline()), [m for m in modules if m in sys.modules]
+
+
+def test_local_workers_are_forked_from_a_server_that_imported_the_preloads():
+    """Where the platform has it, the workers come from a fork server that imported the heavy
+    libraries once (``WORKER_START``, ``WORKER_PRELOAD``), a replaced cluster's workers too."""
+    import pipeline.run.executor as executor
+
+    if "forkserver" not in mp.get_all_start_methods():
+        pytest.skip("no forkserver start method on this platform")
+    with Executor("local", n_workers=1) as ex:
+        for _ in range(2):
+            ex.submit_all(os.getpid, [(), ()])[0].result()  # two calls: the cluster starts
+            parent, preloaded = ex.submit(_how_started, executor.WORKER_PRELOAD).result()
+            assert "forkserver" in parent
+            assert preloaded == list(executor.WORKER_PRELOAD)  # numba, netCDF4, pyproj: no task imports them
+            assert ex.recycle(0)  # replaced: the next submit starts a fresh cluster
+
+
 def test_recycle_leaves_the_cluster_while_another_thread_holds_tasks():
     """Two deployments at once: one finishing a stage must not replace the cluster, nor drop the
     workers' caches, under the tasks of the other; once nobody holds tasks, it does."""
