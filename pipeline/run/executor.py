@@ -63,7 +63,8 @@ RECYCLE_DEPLOYMENT_RSS_BYTES = RECYCLE_RSS_BYTES
 #: imported :data:`WORKER_PRELOAD` once (``forkserver``, where the platform has it) instead of
 #: fresh interpreters that import them again for every worker (``spawn``). The pages of those
 #: imports stay shared with the server until a worker writes them. With the limit above, the
-#: shared catalog ran in 98-99 s instead of 107-111 s, peaking 110-130 MiB higher (PSS)
+#: shared catalog ran in 98-99 s instead of 107-111 s, peaking 110-130 MiB higher (PSS). The
+#: method is set while the cluster starts: a worker its nanny restarts after a crash is spawned
 WORKER_START = "forkserver"
 #: what the fork server imports: the libraries nearly every stage needs, whose import costs the
 #: most time. Not the project's own modules or xarray: Python objects are written as they are

@@ -21,9 +21,18 @@ from tests.run.test_driver import assert_same_tables, base, clean, fresh, ran, r
 
 
 def _workers() -> list[psutil.Process]:
-    """The dask worker processes this process started (LocalCluster spawns them)."""
-    return [p for p in psutil.Process().children(recursive=True)
-            if "spawn_main" in " ".join(p.cmdline()) and "resource_tracker" not in " ".join(p.cmdline())]
+    """The dask worker processes this process started: forked by the multiprocessing fork
+    server (``pipeline.run.executor.WORKER_START``), or spawned (``spawn_main``)."""
+    found = []
+    for p in psutil.Process().children(recursive=True):
+        try:
+            cmd, parent = " ".join(p.cmdline()), p.parent()
+            forked = parent is not None and "forkserver" in " ".join(parent.cmdline())
+        except psutil.Error:  # ended meanwhile, or a zombie not yet reaped
+            continue
+        if "resource_tracker" not in cmd and (forked or "spawn_main" in cmd):
+            found.append(p)
+    return found
 
 
 def test_a_worker_killed_mid_run_the_run_finishes_and_the_next_is_a_no_op(base, fresh):
