@@ -26,7 +26,7 @@ from pipeline.io import remove_stale_tmp
 from pipeline.log import console, get_logger, progress, run_log
 from pipeline.run import registry, stages
 from pipeline.run.catalog import Deployment, find_descriptors, load_descriptor
-from pipeline.run.executor import IN_PROCESS, RECYCLE_DEPLOYMENT_RSS_BYTES, Executor, released_rss
+from pipeline.run.executor import IN_PROCESS, Executor, released_rss
 from pipeline.run.lock import deployment_lock
 from pipeline.run.manifest import HashCache, Manifest
 from pipeline.run.registry import Stage, StageContext
@@ -425,5 +425,5 @@ class _OneDeployment:
         # deployment holds tasks on them)
         with IN_PROCESS:
             released_rss()
-        self.executor.recycle(RECYCLE_DEPLOYMENT_RSS_BYTES, release=True)
+        self.executor.recycle(release=True)
         return summary

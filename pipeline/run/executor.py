@@ -49,16 +49,16 @@ log = get_logger(__name__)
 SCHEDULERS = ("sync", "threads", "local")
 #: memory of one ``local`` worker before its nanny restarts it (a mission needs well under 1 GB)
 WORKER_MEMORY_LIMIT = "4GiB"
-#: resident memory above which a ``local`` worker is restarted between stages: native libraries
-#: keep memory from task to task (rerun-sdk about 2.5 MB per recording written), so without it a
-#: worker's memory grows with the number of missions it has run rather than with the largest one
+#: resident memory above which a ``local`` worker is restarted, between stages and between
+#: deployments: native libraries keep memory from task to task (rerun-sdk about 2.5 MB per
+#: recording written), so without it a worker's memory grows with the number of missions it has
+#: run rather than with the largest one. Between deployments it is measured after the worker
+#: dropped its caches (the UKF's depth nodes) and gave its freed heap back to the OS
+#: (:func:`released_rss`). What stays then is the imported libraries and compiled kernels
+#: (520-570 MiB for a worker that ran every stage), which a fresh worker loads again in its first
+#: tasks; at the 512 MiB limit used there before, whether the cluster was replaced after a
+#: deployment depended on a few MiB (docs/scale.md, "Measured")
 RECYCLE_RSS_BYTES = 640 * 2**20
-#: the same between deployments, measured after the worker dropped its caches (the UKF's depth
-#: nodes) and gave its freed heap back to the OS (:func:`released_rss`). What stays is the
-#: imported libraries and compiled kernels (520-570 MiB for a worker that ran every stage), which
-#: a fresh worker loads again in its first tasks; at the old 512 MiB, whether the cluster was
-#: replaced after a deployment depended on a few MiB (docs/scale.md, "Measured")
-RECYCLE_DEPLOYMENT_RSS_BYTES = RECYCLE_RSS_BYTES
 #: how a ``local`` cluster starts its worker processes: forked from a server process that
 #: imported :data:`WORKER_PRELOAD` once (``forkserver``, where the platform has it) instead of
 #: fresh interpreters that import them again for every worker (``spawn``). The pages of those
