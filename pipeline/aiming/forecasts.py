@@ -21,6 +21,9 @@ TIDAL_MIN_DAYS, TIDAL_OBS_PER_PARAM = 1.0, 2
 #: objective-analysis scales of the fleet forecast: e-folding distance (m) and time (s), and the
 #: noise-to-signal ratio that pulls the estimate to zero where the data are far
 FLEET_SCALE_M, FLEET_SCALE_S, FLEET_NOISE = 10_000.0, 6 * 3600.0, 0.1
+#: an observation this long before a dive has a time weight exp(-(dt / FLEET_SCALE_S)^2) of
+#: exactly 0 in double precision (exp(-800); it underflows below exp(-745))
+_FLEET_HORIZON_S = FLEET_SCALE_S * np.sqrt(800.0)
 
 
 def observations(seg: pd.DataFrame) -> pd.DataFrame:
@@ -57,21 +60,29 @@ def tidal(seg: pd.DataFrame, obs: pd.DataFrame, planned_s: np.ndarray) -> tuple[
     u, v, used = np.full(n, np.nan), np.full(n, np.nan), np.zeros(n, np.int32)
     start = seg["start_time_utc"].astype("int64").to_numpy() / 1e9
     glider = seg["glider"].to_numpy(object)
+    t_obs, known, uv = obs["t_s"].to_numpy(float), obs["known_s"].to_numpy(float), obs[["u", "v"]].to_numpy(float)
+    # each glider's observations in the order of ``obs`` (by the time they are known): a dive's
+    # history is a prefix of its glider's
+    codes, names = pd.factorize(obs["glider"].to_numpy(object))
+    own = {g: np.flatnonzero(codes == c) for c, g in enumerate(names)}
     for i in range(n):
-        past = obs[(obs["glider"] == glider[i]) & (obs["known_s"] <= start[i])]
-        if len(past) < 3:
+        rows = own.get(glider[i])
+        if rows is None:
             continue
-        span_d = (past["t_s"].max() - past["t_s"].min()) / 86400.0
+        past = rows[:int(np.searchsorted(known[rows], start[i], side="right"))]
+        if past.size < 3:
+            continue
+        t_past = t_obs[past]
+        span_d = (t_past.max() - t_past.min()) / 86400.0
         if span_d < TIDAL_MIN_DAYS:
             continue
-        names = [k for k, (_, days) in CONSTITUENTS_H.items() if span_d >= days]
-        while names and len(past) < TIDAL_OBS_PER_PARAM * (1 + 2 * len(names)):
-            names.pop()
-        a = _design(past["t_s"].to_numpy(), names)
-        coef, *_ = np.linalg.lstsq(a, past[["u", "v"]].to_numpy(), rcond=None)
+        names_i = [k for k, (_, days) in CONSTITUENTS_H.items() if span_d >= days]
+        while names_i and past.size < TIDAL_OBS_PER_PARAM * (1 + 2 * len(names_i)):
+            names_i.pop()
+        coef, *_ = np.linalg.lstsq(_design(t_past, names_i), uv[past], rcond=None)
         grid = start[i] + np.linspace(0.0, max(float(planned_s[i]), 0.0) if np.isfinite(planned_s[i]) else 0.0, 25)
-        mean = _design(grid, names).mean(axis=0) @ coef
-        u[i], v[i], used[i] = mean[0], mean[1], len(past)
+        mean = _design(grid, names_i).mean(axis=0) @ coef
+        u[i], v[i], used[i] = mean[0], mean[1], past.size
     return u, v, used
 
 
@@ -79,28 +90,43 @@ def fleet(seg: pd.DataFrame, obs: pd.DataFrame) -> tuple[np.ndarray, np.ndarray,
     """Per segment: an objective analysis at L and the dive time of every glider's realised
     currents known before the dive (Gaussian weights, :data:`FLEET_SCALE_M` and
     :data:`FLEET_SCALE_S`, noise-to-signal :data:`FLEET_NOISE`). Returns (u, v, gliders used);
-    NaN with no earlier observation."""
+    NaN with no earlier observation.
+
+    An observation so far back in time that its time weight alone underflows to 0 (more than
+    about 27 :data:`FLEET_SCALE_S` before the dive) has weight 0 whatever its distance: neither
+    its distance (the geodesic is most of the cost of a long deployment) nor its weight is
+    computed, and the sums run over every earlier observation as the formula's do."""
     from pipeline.geo import inverse
 
     n = len(seg)
     u, v, used = np.full(n, np.nan), np.full(n, np.nan), np.zeros(n, np.int32)
     start = seg["start_time_utc"].astype("int64").to_numpy() / 1e9
     la, lo = seg["start_lat_deg"].to_numpy(float), seg["start_lon_deg"].to_numpy(float)
-    known = obs["known_s"].to_numpy()
+    known, t_obs = obs["known_s"].to_numpy(float), obs["t_s"].to_numpy(float)
+    lat_obs, lon_obs = obs["lat_deg"].to_numpy(float), obs["lon_deg"].to_numpy(float)
+    u_obs, v_obs = obs["u"].to_numpy(float), obs["v"].to_numpy(float)
+    who = pd.factorize(obs["glider"].to_numpy(object))[0]  # -1: no glider name
+    # known before start - horizon - lag: observed (t_s <= known_s + lag) before start - horizon
+    lag = max(float(np.max(t_obs - known, initial=0.0)), 0.0)
     for i in range(n):
         k = int(np.searchsorted(known, start[i], side="right"))
         if k == 0 or not np.isfinite(la[i]):
             continue
-        past = obs.iloc[:k]
-        d = np.asarray(inverse(np.full(k, la[i]), np.full(k, lo[i]), past["lat_deg"].to_numpy(),
-                               past["lon_deg"].to_numpy())[0], float)
-        w = np.exp(-(d / FLEET_SCALE_M) ** 2 - ((start[i] - past["t_s"].to_numpy()) / FLEET_SCALE_S) ** 2)
+        k0 = min(int(np.searchsorted(known, start[i] - _FLEET_HORIZON_S - lag)), k)
+        in_time = ((start[i] - t_obs[k0:k]) / FLEET_SCALE_S) ** 2
+        near = np.flatnonzero(np.exp(-in_time) > 0)
+        d = np.zeros(k - k0)
+        d[near] = inverse(np.full(near.size, la[i]), np.full(near.size, lo[i]), lat_obs[k0 + near],
+                          lon_obs[k0 + near])[0]
+        w = np.zeros(k)
+        w[k0:] = np.exp(-(d / FLEET_SCALE_M) ** 2 - in_time)
         w = np.where(np.isfinite(w), w, 0.0)
         if w.sum() <= 0:
             continue
-        u[i] = float(w @ past["u"].to_numpy()) / (w.sum() + FLEET_NOISE)
-        v[i] = float(w @ past["v"].to_numpy()) / (w.sum() + FLEET_NOISE)
-        used[i] = past.loc[w > 1e-6, "glider"].nunique()
+        u[i] = float(w @ u_obs[:k]) / (w.sum() + FLEET_NOISE)
+        v[i] = float(w @ v_obs[:k]) / (w.sum() + FLEET_NOISE)
+        gliders = who[:k][w > 1e-6]
+        used[i] = np.unique(gliders[gliders >= 0]).size
     return u, v, used
 
 
