@@ -12,6 +12,7 @@ accepted with a positive DDMM, anything else is a reject.
 from __future__ import annotations
 
 import re
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
@@ -64,6 +65,27 @@ class LogParse:
     surfacings: pd.DataFrame
     sensors: pd.DataFrame
     rejects: list[dict]
+
+
+#: the fields of a sensor record of :class:`LogRows` (``curr_s``: the dialog's ``Curr Time``, s)
+_SENSOR_ROW = ("surfacing_id", "mission", "glider", "line", "sensor", "units", "value", "age_s", "curr_s")
+
+
+@dataclass
+class LogRows:
+    """The records of one log (:func:`read_log`) before they become tables (:func:`log_frames`):
+    surfacing dicts (SURFACINGS columns but ``dr_error_m``; ``surfacing_id`` numbers them in the
+    log), sensor tuples (:data:`_SENSOR_ROW`; ``surfacing_id`` -1 for a dialog without a fix)
+    and reject dicts."""
+
+    path: Path
+    surfacings: list[dict]
+    sensors: list[tuple]
+    rejects: list[dict]
+
+    def missions(self) -> set[str]:
+        """The missions its surfacings name (not UNASSIGNED)."""
+        return {r["mission"] for r in self.surfacings} - {UNASSIGNED}
 
 
 def _in_range(t_s: float) -> bool:
@@ -212,8 +234,8 @@ def _firmware(sens: dict[str, float], because: str) -> dict[str, object]:
     }
 
 
-def parse_log(path: Path, deployment: str) -> LogParse:
-    """Surfacings, sensors and rejects of one Dockserver log (see the module docstring)."""
+def read_log(path: Path, deployment: str) -> LogRows:
+    """The records of one Dockserver log (see the module docstring), before they become tables."""
     dialogs, rejects = parse_dialogs(path)
     if not dialogs and not rejects:
         size = path.stat().st_size
@@ -262,13 +284,30 @@ def parse_log(path: Path, deployment: str) -> LogParse:
             **_firmware(sens, because),
             "because": _without_code(because), "source_kind": "dockserver", "source_file": str(path),
         })
-    surf = finish_surfacings(pd.DataFrame(rows, columns=[c for c in SURFACINGS.names if c != "dr_error_m"]))
+    return LogRows(Path(path), rows, sensor_rows, rejects)
+
+
+def log_frames(logs: Sequence[LogRows], deployment: str) -> tuple[pd.DataFrame, pd.DataFrame, np.ndarray, np.ndarray]:
+    """The surfacings (SURFACINGS columns) and sensors (SENSORS columns) of the records of
+    ``logs``, built as one table each (a fleet's archive holds thousands of small logs: frames
+    built per log cost more than parsing them), and the index in ``logs`` of each row's log.
+    ``surfacing_id`` numbers a log's surfacings: it is unique only with the log's index."""
+    surf = finish_surfacings(pd.DataFrame([r for lr in logs for r in lr.surfacings],
+                                          columns=[c for c in SURFACINGS.names if c != "dr_error_m"]))
     surf["current_correction"] = surf["current_correction"].astype("boolean")
-    sensors = pd.DataFrame(sensor_rows, columns=["surfacing_id", "mission", "glider", "line", "sensor", "units",
-                                                 "value", "age_s", "curr_s"])
+    sensors = pd.DataFrame([r for lr in logs for r in lr.sensors], columns=list(_SENSOR_ROW))
+    surf_log = np.repeat(np.arange(len(logs)), [len(lr.surfacings) for lr in logs])
+    sens_log = np.repeat(np.arange(len(logs)), [len(lr.sensors) for lr in logs])
     sensors["mission"] = sensors["mission"].replace("", UNASSIGNED)
     sensors["deployment"] = deployment
-    sensors["source_file"] = str(path)
+    sensors["source_file"] = np.array([str(lr.path) for lr in logs] or [""], object)[sens_log]
     sensors["time_utc"] = utc_from_s(sensors["curr_s"] - sensors["age_s"].fillna(0.0))
     sensors.loc[sensors["age_s"].isna(), "time_utc"] = pd.NaT
-    return LogParse(surf, sensors[SENSORS.names], rejects)
+    return surf, sensors[SENSORS.names], surf_log, sens_log
+
+
+def parse_log(path: Path, deployment: str) -> LogParse:
+    """Surfacings, sensors and rejects of one Dockserver log (see the module docstring)."""
+    records = read_log(path, deployment)
+    surf, sensors, _, _ = log_frames([records], deployment)
+    return LogParse(surf, sensors, records.rejects)

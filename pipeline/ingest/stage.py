@@ -15,7 +15,7 @@ import pyarrow as pa
 
 from pipeline.errors import MissingCacheError
 from pipeline.ingest.build import SurfacingRules, binary_surfacings, finish_surfacings, order_surfacings, segments
-from pipeline.ingest.dockserver import parse_log
+from pipeline.ingest.dockserver import log_frames, read_log
 from pipeline.ingest.files import (UNASSIGNED, CacheDir, archive_root, classify, discover, file_mission, find_cache_dirs,
                                    mission_order, relative_source,
                                    previous_missions)
@@ -91,7 +91,8 @@ class _Collected:
         self.sens: dict[str, list[pd.DataFrame]] = {}
         self.rejects: dict[str, list[dict]] = {}
 
-    def add(self, mission: str, surf=None, sens=None, rejects=(), src: int = 0) -> None:
+    def add(self, mission: str, surf=None, sens=None, rejects=(), src: int | np.ndarray = 0) -> None:
+        """``src``: the source of each row of ``surf`` / ``sens`` (one for all, or one per row)."""
         if surf is not None:
             self.surf.setdefault(mission, []).append(surf.assign(_src=src, _key=surf["surfacing_id"]))
         if sens is not None:
@@ -100,16 +101,19 @@ class _Collected:
 
 
 def _collect_logs(logs: list[Path], deployment: str, got: _Collected) -> None:
-    for i, p in enumerate(logs, start=1):
-        lp = parse_log(p, deployment)
-        named = set(lp.surfacings["mission"]) - {UNASSIGNED}
-        for r in lp.rejects:  # lines before the first MissionNum belong to the log's mission
+    """The Dockserver logs' surfacings, sensors and rejects, by mission (source ``_src``: the
+    log's number in ``logs``, from 1; 0 is the binaries)."""
+    records = [read_log(p, deployment) for p in logs]
+    for lr in records:
+        named = lr.missions()
+        for r in lr.rejects:  # lines before the first MissionNum belong to the log's mission
             m = r["mission"] or (next(iter(named)) if len(named) == 1 else UNASSIGNED)
             got.add(m, rejects=[dict(r, mission=m)])
-        for mission, sf in lp.surfacings.groupby("mission"):
-            got.add(mission, surf=sf, src=i)
-        for mission, se in lp.sensors.groupby("mission"):
-            got.add(mission, sens=se, src=i)
+    surf, sens, surf_log, sens_log = log_frames(records, deployment)
+    for mission, rows in surf.groupby("mission").indices.items():
+        got.add(mission, surf=surf.iloc[rows], src=surf_log[rows] + 1)
+    for mission, rows in sens.groupby("mission").indices.items():
+        got.add(mission, sens=sens.iloc[rows], src=sens_log[rows] + 1)
 
 
 def _mission_tables(mission: str, got: _Collected, series, deployment: str, rules: SurfacingRules,
