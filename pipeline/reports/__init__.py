@@ -56,7 +56,7 @@ def report(deployment_dir: Path, noise: UkfNoise = UkfNoise(), params: ReportPar
             raise ReportError(f"{p}: columns {missing} missing (written by an older version?); re-run "
                               f"the replay stage (python -m pipeline replay {deployment_dir})")
     replay_df = pd.concat(frames, ignore_index=True)
-    tracks = {p.stem: read_table(p) for p in layout.parts(TRACKS)}
+    tracks = {p.stem: p for p in layout.parts(TRACKS)}  # read by the figure jobs
     sources = ", ".join(sorted({f"{s}{' (synthetic)' if syn else ''}" for s, syn in
                                 zip(replay_df["ocean_source"], replay_df["ocean_synthetic"]) if s})) or "none"
     aim_files = layout.parts(AIMS)

@@ -20,6 +20,7 @@ import pandas as pd  # noqa: E402
 from pipeline import aiming, geo  # noqa: E402
 from pipeline.aiming.points import aim_points  # noqa: E402
 from pipeline.export.frames import ellipse_polygon  # noqa: E402
+from pipeline.io import read_table, sha256_file  # noqa: E402
 from pipeline.layout import figure_file  # noqa: E402
 from pipeline.reports import coast  # noqa: E402
 from pipeline.reports.firmware import dr_error_figure  # noqa: E402
@@ -228,7 +229,13 @@ def draw_keyed(path: Path, key: str, draw: Callable[..., Any], args: tuple) -> P
     return keyed(path, key, lambda: draw(*args), DPI)
 
 
-def figures(replay_df: pd.DataFrame, tracks: dict[str, pd.DataFrame], out_dir: Path,
+def _mission_map_of(rows: pd.DataFrame, track: Path | None, aims: pd.DataFrame | None):
+    """:func:`mission_map` with the mission's TRACKS read from ``track`` (a figure job: the worker
+    drawing it reads the file, not the driver)."""
+    return mission_map(rows, read_table(track) if track is not None else None, aims)
+
+
+def figures(replay_df: pd.DataFrame, tracks: dict[str, Path], out_dir: Path,
             aims: pd.DataFrame | None = None, fan_out: Callable[[Callable, list[tuple]], list] | None = None
             ) -> list[Path]:
     """Write ``map_<mission>.png`` (with the aim points of every registered method that has
@@ -237,8 +244,11 @@ def figures(replay_df: pd.DataFrame, tracks: dict[str, pd.DataFrame], out_dir: P
 
     Parameters
     ----------
-    replay_df, tracks, aims : pandas.DataFrame
-        The deployment's REPLAY rows, TRACKS by mission, AIMS rows (or None).
+    replay_df, aims : pandas.DataFrame
+        The deployment's REPLAY rows, AIMS rows (or None).
+    tracks : dict of str to Path
+        The TRACKS file (``tracks/<mission>.parquet``) of each mission that has one; a map's key
+        holds the file's SHA-256.
     out_dir : Path
         The figures folder.
     fan_out : callable, optional
@@ -251,9 +261,9 @@ def figures(replay_df: pd.DataFrame, tracks: dict[str, pd.DataFrame], out_dir: P
         track = tracks.get(str(mission))
         own = aims[aims["mission"] == mission] if aims is not None else None
         path = figure_file(out_dir, f"map_{mission}")
-        key = content_key(path.name, rows, track if track is not None else "no track",
+        key = content_key(path.name, rows, sha256_file(track) if track is not None else "no track",
                           own if own is not None else "no aims", [(m.name, m.color) for m in aiming.methods()])
-        jobs.append((path, key, mission_map, (rows, track, own)))
+        jobs.append((path, key, _mission_map_of, (rows, track, own)))
     key = content_key("deployment", replay_df)
     jobs += [(figure_file(out_dir, name), key, draw, (replay_df,))
              for name, draw in (("histograms", histograms), ("surfacing_error", surfacing_error),

@@ -40,10 +40,11 @@ def content_key(*parts) -> str:
 
 
 def up_to_date(path: Path, key: str) -> bool:
-    """True when ``path`` is a PNG written by :func:`save_png` with ``key``."""
+    """True when ``path`` is a PNG written by :func:`save_png` with ``key`` (a text chunk ahead
+    of the image data, as :func:`save_png` writes it, is read without decoding the image)."""
     try:
         with Image.open(path) as im:
-            return im.text.get(KEY_FIELD) == key
+            return (im.info.get(KEY_FIELD) or im.text.get(KEY_FIELD)) == key
     except (OSError, ValueError, AttributeError):
         return False
 

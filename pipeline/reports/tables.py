@@ -207,7 +207,7 @@ def _fmt(x: float, digits: int) -> str:
 
 def difference_tables(stats: pd.DataFrame) -> list[str]:
     """Tables 1-3, then the method pairs the statistics hold."""
-    return list(TABLES) + [t for t in dict.fromkeys(stats["table"]) if str(t).startswith("pair:")]
+    return list(TABLES) + [str(t) for t in stats["table"].unique() if str(t).startswith("pair:")]
 
 
 def scope_values(stats: pd.DataFrame, scope: str) -> dict[tuple[str, str], tuple[float, float]]:
