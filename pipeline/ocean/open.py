@@ -94,9 +94,24 @@ def _time_name(variables, path: str) -> str:
     return name
 
 
+#: (path, size, modification time) -> the file's decoded times: each mission's fetch looks at the
+#: times of every file of its source; a file is read again when its size or time changed
+_FILE_TIMES: dict[tuple[str, int, int], np.ndarray] = {}
+
+
 def _file_times(path: str) -> np.ndarray:
     """The decoded times (datetime64[ns]) of one local NetCDF file, read with netCDF4 alone
-    (cheaper than opening it with xarray)."""
+    (cheaper than opening it with xarray), once per process while the file is unchanged."""
+    st = os.stat(path)
+    key = (str(path), st.st_size, st.st_mtime_ns)
+    if key not in _FILE_TIMES:
+        times = _read_file_times(path)
+        times.setflags(write=False)
+        _FILE_TIMES[key] = times
+    return _FILE_TIMES[key]
+
+
+def _read_file_times(path: str) -> np.ndarray:
     with netCDF4.Dataset(path) as nc:
         name = _time_name(nc.variables, path)
         var = nc[name]
@@ -120,6 +135,13 @@ def files_for_times(paths: Sequence[str], t0: np.datetime64, t1: np.datetime64) 
     return [p for p, t in zip(paths, times) if t.size and t.max() >= lo and t.min() <= hi]
 
 
+#: the local files of a multi-file source are read into memory whole while their variables come to
+#: at most this much in all (bytes, uncompressed): a mission's few small files (a fleet's
+#: hindcast: under 1 MB each) then cost no dask task per on-disk chunk (a fleet mission's fetch
+#: took 0.3 s instead of 0.6 s); the other files stay lazy, in their on-disk chunks
+LOAD_WHOLE_BYTES = 128 * 2**20
+
+
 def open_dataset(paths: Sequence[str], what: str, retry: bool = True) -> xr.Dataset:
     """Open one or several NetCDF files/URLs lazily (times undecoded), with retries of remote
     opens unless ``retry`` is False (the caller retries a larger step)."""
@@ -127,11 +149,18 @@ def open_dataset(paths: Sequence[str], what: str, retry: bool = True) -> xr.Data
         return xr.open_dataset(p, engine="netcdf4", decode_times=False, chunks=None)
 
     def many() -> xr.Dataset:
-        # decode each file's times (files may use different units), concatenate lazily (dask),
-        # sort and drop times repeated where files overlap
-        parts = []
+        # decode each file's times (files may use different units), concatenate (lazily: dask,
+        # but for the local files read whole, LOAD_WHOLE_BYTES), sort and drop times repeated
+        # where files overlap
+        parts, loaded = [], 0
         for p in paths:
-            d = xr.open_dataset(p, engine="netcdf4", decode_times=False, chunks={})
+            d = xr.open_dataset(p, engine="netcdf4", decode_times=False, chunks=None)
+            if not is_remote(p) and loaded + d.nbytes <= LOAD_WHOLE_BYTES:
+                loaded += d.nbytes
+                d.load().close()
+            else:
+                d.close()
+                d = xr.open_dataset(p, engine="netcdf4", decode_times=False, chunks={})
             tname = _time_name(d.variables, p)
             secs = (decode_times(d[tname], p) - np.datetime64("1970-01-01", "ns")) / np.timedelta64(1, "s")
             attrs = {**d[tname].attrs, "units": "seconds since 1970-01-01 00:00:00", "calendar": "proleptic_gregorian"}

@@ -219,6 +219,35 @@ def test_template_and_glob_sources_of_hourly_files(tmp_path):
     assert open_fetched(dep, "m").sample(t, 28.91, -89.19, 10.0).u_east_mps == pytest.approx(want.u_east_mps, abs=1e-3)
 
 
+def test_files_read_whole_give_the_subset_of_lazy_files(tmp_path, monkeypatch):
+    """A multi-file source's subset is the same whether its files are read into memory whole
+    (``LOAD_WHOLE_BYTES``), lazily in their on-disk chunks, or some of each (issue 19, item 5)."""
+    import xarray as xr
+
+    import pipeline.ocean.open as ocean_open
+    from pipeline.ocean import write_roms, zoo
+
+    field = zoo.SumField(fields=(zoo.TidalEllipse(mean_u_mps=0.1, semi_major_mps=0.05, semi_minor_mps=0.02),
+                                 zoo.RotatingEddy(center_lat_deg=28.9, center_lon_deg=-89.2, radius_m=5000.0)))
+    days = np.datetime64("2009-11-19", "ns") + np.arange(4) * np.timedelta64(1, "D")
+    for t in days:
+        write_roms(tmp_path / "model" / f"his_{pd.Timestamp(t):%Y%m%d}.nc", field, lat_range=(28.8, 29.0),
+                   lon_range=(-89.3, -89.1), times=t + np.arange(25) * np.timedelta64(1, "h"), n_levels=4,
+                   resolution_m=2000, bathymetry=100.0)
+    dep = tmp_path / "dep"
+    io.write_table(_segments("m", [(pd.Timestamp("2009-11-20T06:00", tz="UTC"), 30.0, (28.9, -89.2), (28.92, -89.18))]),
+                   dep / "segments" / "m.parquet", SEGMENTS.schema)
+    spec = OceanSourceSpec(name="g", location="glob", path=str(tmp_path / "model" / "*.nc"))
+    one_file = xr.open_dataset(next((tmp_path / "model").glob("*.nc"))).nbytes
+    subsets = {}
+    for name, budget in (("whole", ocean_open.LOAD_WHOLE_BYTES), ("lazy", 0), ("mixed", 1.5 * one_file)):
+        monkeypatch.setattr(ocean_open, "LOAD_WHOLE_BYTES", budget)
+        rec = io.read_json(fetch(dep, spec, tmp_path / f"cache-{name}").records["m"])
+        assert len(rec["paths"]) >= 2
+        subsets[name] = xr.load_dataset(rec["cache_file"])
+    assert subsets["whole"].identical(subsets["lazy"]) and subsets["mixed"].identical(subsets["lazy"])
+
+
 def test_source_descriptor_from_the_catalog():
     from pathlib import Path
 
