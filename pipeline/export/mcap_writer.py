@@ -18,6 +18,7 @@ from pathlib import Path
 
 import foxglove
 import numpy as np
+import pandas as pd
 import pyarrow as pa
 import pyarrow.compute as pc
 from foxglove.channels import GeoJsonChannel, LocationFixChannel, SceneUpdateChannel
@@ -109,8 +110,8 @@ def _fix(ch, ns: int, lat: float, lon: float, cov=None, alt: float = 0.0) -> int
     return 1
 
 
-def _scene(inp: MissionInputs, g: MissionGeometry, i: int, ns: int) -> SceneUpdate:
-    sid = int(inp.replay["segment_id"].iloc[i])
+def _scene(r: pd.Series, g: MissionGeometry, i: int, ns: int) -> SceneUpdate:
+    sid = int(r.segment_id)
     lo, hi = g.track_bounds[i], g.track_bounds[i + 1]
     pts = [Point3(x=x, y=y, z=z) for x, y, z in g.track_enu_m[lo:hi].tolist()]
     lines = [LinePrimitive(points=pts, thickness=2.0, scale_invariant=True, color=_color(30, 64, 175))] if pts else []
@@ -132,8 +133,7 @@ def _scene(inp: MissionInputs, g: MissionGeometry, i: int, ns: int) -> SceneUpda
         timestamp=_ts(ns), frame_id=FRAME, id=f"segment/{sid}", lines=lines, arrows=arrows, spheres=spheres)])
 
 
-def _geojson(inp: MissionInputs, g: MissionGeometry, i: int) -> str:
-    r = inp.replay.iloc[i]
+def _geojson(r: pd.Series, g: MissionGeometry, i: int) -> str:
     feats = []
     if np.isfinite([r.start_lat_deg, r.start_lon_deg, r.wpt_lat_deg, r.wpt_lon_deg]).all():
         feats.append({"type": "Feature", "properties": {"kind": "leg", "segment_id": int(r.segment_id)},
@@ -146,8 +146,7 @@ def _geojson(inp: MissionInputs, g: MissionGeometry, i: int) -> str:
     return json.dumps({"type": "FeatureCollection", "features": feats})
 
 
-def _aim(inp: MissionInputs, g: MissionGeometry, i: int) -> dict:
-    r = inp.replay.iloc[i]
+def _aim(r: pd.Series, g: MissionGeometry, i: int) -> dict:
     derived = {"aim_separation_m": g.aim_separation_m[i], "aim_range_difference_m": g.aim_range_difference_m[i],
                "aim_bearing_difference_deg": g.aim_bearing_difference_deg[i]}
     out = {k: _json_value(derived[k] if k in derived else r[k]) for k in AIM_FIELDS}
@@ -160,16 +159,16 @@ def _segment(ch: _Channels, inp: MissionInputs, g: MissionGeometry, i: int, ns: 
     """Messages of replay row i in time order: dive-start events at ``ns`` (its start, UTC ns),
     then its track samples (``track``: lists of :func:`_track_lists` starting at track row
     ``track["first"]``)."""
-    r = inp.replay.iloc[i]
+    r = inp.replay.iloc[i]  # replay row i (one lookup: a wide row costs a quarter of a millisecond)
     cov = g.covariance_enu_m2[i]
     n = _fix(ch.fix["/mission/waypoint"], ns, r.wpt_lat_deg, r.wpt_lon_deg)
     for method, lat, lon in g.aims:
         n += _fix(ch.fix[f"/aim/{method.name}"], ns, float(lat[i]), float(lon[i]))
     n += _fix(ch.fix["/predicted/glider"], ns, r.pred_glider_lat_deg, r.pred_glider_lon_deg, cov)
     n += _fix(ch.fix["/predicted/ocean"], ns, r.pred_ocean_lat_deg, r.pred_ocean_lon_deg, cov)
-    ch.aim.log(_aim(inp, g, i), log_time=ns)
-    ch.geojson.log(GeoJson(geojson=_geojson(inp, g, i)), log_time=ns)
-    ch.scene.log(_scene(inp, g, i, ns), log_time=ns)
+    ch.aim.log(_aim(r, g, i), log_time=ns)
+    ch.geojson.log(GeoJson(geojson=_geojson(r, g, i)), log_time=ns)
+    ch.scene.log(_scene(r, g, i, ns), log_time=ns)
     n += 3
     lo, hi = int(g.track_bounds[i]) - track["first"], int(g.track_bounds[i + 1]) - track["first"]
     pos_log, cur_log = ch.fix["/track/position"].log, ch.track.base.log
