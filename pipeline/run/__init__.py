@@ -9,7 +9,7 @@ from __future__ import annotations
 import importlib
 
 _NAMES = {"Deployment": "catalog", "find_descriptors": "catalog", "load_descriptor": "catalog",
-          "DeploymentSummary": "driver", "RunSummary": "driver", "run": "driver"}
+          "DeploymentSummary": "summary", "RunSummary": "summary", "run": "driver"}
 
 
 def __getattr__(name: str):

@@ -1,13 +1,15 @@
 """The driver: runs the stages of every deployment, mission by mission, recomputing only what is
 stale according to the manifest (:mod:`pipeline.run.manifest`).
 
-Order per deployment (under its lock): the stage registry's topological order
-(:func:`pipeline.run.registry.ordered`; the built-in stages: [simulate, when the descriptor
-generates its archive] -> ingest (per mission) -> aggregate -> forecast -> fetch -> replay (per
-mission) -> export -> report -> verify -> og1). Mission stages go to the executor; each result is
-written to the manifest as it arrives, so an interrupted run keeps what finished. A mission that
-fails is reported with its reason and its later stages are skipped; the other missions and
-deployments go on.
+Order per deployment (under its lock): the steps of the stage registry
+(:func:`pipeline.run.registry.steps`, from the topological order of ``after``): a deployment
+stage runs in this process; a chain of mission stages goes to the executor, each mission going
+on to its next stage of the chain as soon as it finished the one before (no barrier between
+them: a worker does not wait for a stage's slowest mission). The built-in steps: [simulate, when
+the descriptor generates its archive] -> [ingest] -> aggregate -> forecast -> [fetch -> replay ->
+export -> verify] -> report -> og1. Each result is written to the manifest as it arrives, so an
+interrupted run keeps what finished. A mission that fails is reported with its reason and the
+stages after it skip the mission; the other missions and deployments go on.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ import traceback
 from collections.abc import Collection, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from pipeline.errors import PipelineError
 from pipeline.io import remove_stale_tmp
@@ -30,101 +33,12 @@ from pipeline.run.executor import IN_PROCESS, Executor, released_rss
 from pipeline.run.lock import deployment_lock
 from pipeline.run.manifest import HashCache, Manifest
 from pipeline.run.registry import Stage, StageContext
+from pipeline.run.summary import DEPLOYMENT, DeploymentSummary, RunSummary, first_line
 from pipeline.schema import REJECTS, SEGMENTS
 
 log = get_logger(__name__)
 #: full tracebacks of failed stages: the run's log file only (the console gets the first line)
 trace_log = get_logger("pipeline.trace")
-DEPLOYMENT = "(deployment)"
-
-
-def first_line(text: str) -> str:
-    return text.strip().splitlines()[0] if text.strip() else ""
-
-
-@dataclass
-class DeploymentSummary:
-    """What one deployment's run did. ``ran`` / ``skipped``: stage -> missions (``(deployment)``
-    for deployment-level stages); ``failed``: mission -> "stage: reason"."""
-
-    name: str
-    descriptor: str
-    missions: list[str] = field(default_factory=list)
-    ran: dict[str, list[str]] = field(default_factory=dict)
-    skipped: dict[str, list[str]] = field(default_factory=dict)
-    failed: dict[str, str] = field(default_factory=dict)
-    stage_s: dict[str, float] = field(default_factory=dict)
-    segments: int = 0
-    rejects: int = 0
-    error: str = ""
-    #: the run's log file of the deployment ('' when it never started)
-    log_path: str = ""
-
-    @property
-    def ok(self) -> bool:
-        return not self.error and not self.failed
-
-    def missions_run(self) -> list[str]:
-        done = {m for ms in self.ran.values() for m in ms} - {DEPLOYMENT}
-        return sorted(done - set(self.failed))
-
-    def missions_skipped(self) -> list[str]:
-        return sorted(set(self.missions) - set(self.missions_run()) - set(self.failed))
-
-    def row(self) -> list[str]:
-        """The deployment's row of the summary table (:data:`SUMMARY_HEADER`)."""
-        if self.error:
-            return [self.name, "-", "-", "-", "-", "-", "-", "FAILED"]
-        return [self.name, str(len(self.missions)), str(len(self.missions_run())), str(len(self.missions_skipped())),
-                str(len(self.failed)), str(self.segments), str(self.rejects),
-                f"{sum(self.stage_s.values()):.1f}"]
-
-    def render(self) -> str:
-        """What went wrong, and the time per stage (the table row is :meth:`row`)."""
-        where = f"; traceback and details in {self.log_path}" if self.log_path else ""
-        if self.error:
-            return f"  FAILED {self.name} ({self.descriptor}): " + self.error.strip().replace("\n", "\n    ")
-        lines = [f"  {self.name}: " + ", ".join(f"{s} {t:.1f} s" for s, t in self.stage_s.items() if t >= 0.05)]
-        lines += [f"  FAILED {self.name} {m if m != DEPLOYMENT else '(deployment)'}: {first_line(why)}{where}"
-                  for m, why in sorted(self.failed.items())]
-        return "\n".join(lines)
-
-
-SUMMARY_HEADER = ["deployment", "missions", "run", "up to date", "failed", "segments", "rejects", "time (s)"]
-
-
-def table(header: list[str], rows: list[list[str]]) -> str:
-    """A plain-text table: the first column left-aligned, the others right-aligned."""
-    widths = [max(len(r[i]) for r in [header, *rows]) for i in range(len(header))]
-
-    def fmt(r: list[str]) -> str:
-        return "  ".join(c.ljust(w) if i == 0 else c.rjust(w) for i, (c, w) in enumerate(zip(r, widths)))
-
-    return "\n".join([fmt(header), *(fmt(r) for r in rows)])
-
-
-@dataclass
-class RunSummary:
-    deployments: list[DeploymentSummary] = field(default_factory=list)
-    seconds: float = 0.0
-
-    @property
-    def ok(self) -> bool:
-        return all(d.ok for d in self.deployments)
-
-    def render(self) -> str:
-        if not self.deployments:
-            return f"no deployment found ({self.seconds:.1f} s)"
-        body = [table(SUMMARY_HEADER, [d.row() for d in self.deployments])]
-        body += [d.render() for d in self.deployments]
-        bad = [d for d in self.deployments if not d.ok]
-        if not bad:
-            body.append(f"ok: {len(self.deployments)} deployment(s) in {self.seconds:.1f} s")
-        else:
-            n = sum(len(d.failed) for d in bad)
-            body.append(f"FAILED: {len(bad)} of {len(self.deployments)} deployment(s)"
-                        + (f", {n} mission stage(s)" if n else "") + f" (above); {self.seconds:.1f} s")
-        return "\n".join(body)
 
 
 class _DeploymentRun:
@@ -188,57 +102,105 @@ class _DeploymentRun:
             console("%s %s: done (%.1f s)", self.dep.name, stage.name, time.perf_counter() - t0)
         return True
 
-    def mission_stage(self, stage: Stage, missions: Sequence[str]) -> list[str]:
-        """Run one stage for the missions that are stale; returns those now up to date."""
+    def mission_chain(self, chain: list[Stage], ok: dict[str, list[str]]) -> None:
+        """Run a chain of mission stages (:func:`pipeline.run.registry.steps`) for the missions
+        that are stale: a mission goes on to its next stage as soon as it finished the one
+        before, with no barrier between the stages, so no worker waits for the slowest mission
+        of a stage. Sets ``ok[stage]`` to the missions now up to date. A stage's time in the
+        summary is the wall time from the end of the chain's stage that finished before it to
+        the end of its own last task (the stages' times add up to the chain's)."""
         t0 = time.perf_counter()
-        good: list[str] = []
-        stale = []
-        for m in missions:
-            ctx = StageContext(self.dep, m, self.sources.get(m, ()))
-            planned = self.manifest.plan(stage.name, stage.inputs(ctx), stage.params(ctx), self.hashes)
-            if self.manifest.fresh(m, stage.name, planned, self.hashes, check_content=stage.check_content):
-                self.summary.skipped.setdefault(stage.name, []).append(m)
-                good.append(m)
-            else:
-                stale.append((ctx, planned))
+        names = [stage.name for stage in chain]
+        allowed = {stage.name: set(self._candidates(stage, ok)) for stage in chain}  # as far as stages before tell
+        within = {stage.name: [a for a in registry.ancestors(stage) if a in names] for stage in chain}
+        good: dict[str, list[str]] = {n: [] for n in names}
+        todo = {n: set(allowed[n]) for n in names}  # missions whose outcome at the stage is not known yet
+        counts = {n: [0, 0, 0] for n in names}  # tasks run, up to date, failed
+        last = [t0]  # when the chain's last stage to finish finished
+
+        def settle(k: int, m: str) -> None:
+            """Mission ``m``'s outcome at stage ``k`` is known: a stage with every outcome known is done."""
+            stage = chain[k]
+            todo[stage.name].discard(m)
+            if todo[stage.name] or not allowed[stage.name]:
+                return
+            now = time.perf_counter()
+            n_run, n_fresh, n_bad = counts[stage.name]
+            if n_run:
+                self.summary.stage_s[stage.name] = self.summary.stage_s.get(stage.name, 0.0) + now - last[0]
+            console("%s %s: %d mission(s) run, %d up to date%s (%.1f s)", self.dep.name, stage.name, n_run - n_bad,
+                    n_fresh, f", {n_bad} FAILED" if n_bad else "", now - last[0] if n_run else 0.0)
+            last[0] = now
+            allowed[stage.name] = set()  # said once
+
+        def next_task(m: str, k: int) -> list[tuple[int, StageContext, Any]]:
+            """The first stage from ``k`` on that mission ``m`` must run (none when the rest of
+            the chain is up to date or not for it)."""
+            for k in range(k, len(chain)):
+                stage = chain[k]
+                if m not in allowed[stage.name]:
+                    continue
+                if not all(m in good[a] for a in within[stage.name]):  # an earlier stage failed it
+                    settle(k, m)
+                    continue
+                ctx = StageContext(self.dep, m, self.sources.get(m, ()))
+                planned = self.manifest.plan(stage.name, stage.inputs(ctx), stage.params(ctx), self.hashes)
+                if self.manifest.fresh(m, stage.name, planned, self.hashes, check_content=stage.check_content):
+                    self.summary.skipped.setdefault(stage.name, []).append(m)
+                    good[stage.name].append(m)
+                    counts[stage.name][1] += 1
+                    settle(k, m)
+                    continue
+                return [(k, ctx, planned)]
+            return []
+
+        def submit(tasks: list[tuple[int, StageContext, Any]]) -> dict:
+            futures = self.executor.submit_all(stages.run_task, [(chain[k], ctx) for k, ctx, _ in tasks])
+            return dict(zip(futures, tasks))
+
+        n_tasks = 0
         with self.executor.holding():  # no recycling of the cluster under these futures
-            futures = self.executor.submit_all(stages.run_task, [(stage, ctx) for ctx, _ in stale])
-            pending = dict(zip(futures, stale))
-            done = self.executor.as_completed(pending)
-            for fut in progress(done, desc=f"{self.dep.name} {stage.name}", total=len(pending), unit="missions"):
-                ctx, planned = pending[fut]
-                m = ctx.mission
-                try:
-                    res: stages.TaskResult = fut.result()
-                except Exception as exc:  # the worker died or could not run the task
-                    res = stages.TaskResult(stage.name, m, 0.0, error=stages.describe(exc))
-                if hasattr(fut, "release"):  # dask: the cluster may forget the task now
-                    fut.release()
-                outputs = self._declared(stage, ctx, res.outputs) if res.ok else []
-                self.manifest.record(m, stage.name, planned, outputs, self.hashes, seconds=res.seconds,
-                                     error=res.error, info=res.info)
-                if res.ok:
-                    self.summary.ran.setdefault(stage.name, []).append(m)
-                    good.append(m)
-                else:
-                    self.summary.failed[m] = f"{stage.name}: {res.error}"
-                    log.error("%s %s %s FAILED: %s (traceback in %s)", self.dep.name, m, stage.name,
-                              first_line(res.error), self.summary.log_path)
-                    if res.trace:
-                        trace_log.info("%s %s %s failed:\n%s", self.dep.name, m, stage.name, res.trace)
+            pending = submit([t for m in self.summary.missions for t in next_task(m, 0)])
+            bar = progress(iter(int, 1), desc=f"{self.dep.name} {'+'.join(names)}",
+                           total=sum(len(v) for v in todo.values()), unit="tasks")
+            while pending:
+                added = {}
+                for fut in self.executor.as_completed(list(pending)):
+                    k, ctx, planned = pending.pop(getattr(fut, "future", fut))  # a lost task names its future
+                    stage, m = chain[k], ctx.mission
+                    try:
+                        res: stages.TaskResult = fut.result()
+                    except Exception as exc:  # the worker died or could not run the task
+                        res = stages.TaskResult(stage.name, m, 0.0, error=stages.describe(exc))
+                    if hasattr(fut, "release"):  # dask: the cluster may forget the task now
+                        fut.release()
+                    outputs = self._declared(stage, ctx, res.outputs) if res.ok else []
+                    self.manifest.record(m, stage.name, planned, outputs, self.hashes, seconds=res.seconds,
+                                         error=res.error, info=res.info)
+                    counts[stage.name][0] += 1
+                    n_tasks += 1
+                    next(bar)
+                    if res.ok:
+                        self.summary.ran.setdefault(stage.name, []).append(m)
+                        good[stage.name].append(m)
+                    else:
+                        counts[stage.name][2] += 1
+                        self.summary.failed[m] = f"{stage.name}: {res.error}"
+                        log.error("%s %s %s FAILED: %s (traceback in %s)", self.dep.name, m, stage.name,
+                                  first_line(res.error), self.summary.log_path)
+                        if res.trace:
+                            trace_log.info("%s %s %s failed:\n%s", self.dep.name, m, stage.name, res.trace)
+                    settle(k, m)
+                    added = submit(next_task(m, k + 1))
+                    if added:  # wait again, for these too
+                        break
+                pending.update(added)
+            getattr(bar, "close", lambda: None)()
         self.hashes.save()
-        n_run = len(pending)
-        pending.clear()  # no future is held past this point: recycling the cluster loses nothing
-        del futures, done
-        if n_run:
+        if n_tasks:
             self.executor.recycle()  # memory stays bounded by the largest mission, not their number
-            self._timed(stage.name, t0)
-        if missions:
-            n_bad = n_run - (len(good) - (len(missions) - len(stale)))
-            console("%s %s: %d mission(s) run, %d up to date%s (%.1f s)", self.dep.name, stage.name,
-                    n_run - n_bad, len(missions) - len(stale), f", {n_bad} FAILED" if n_bad else "",
-                    time.perf_counter() - t0)
-        return [m for m in missions if m in good]
+        for stage in chain:
+            ok[stage.name] = [m for m in self.summary.missions if m in set(good[stage.name])]
 
     def prune(self, current: Collection[str]) -> None:
         """Forget missions that left the archive and delete what they wrote."""
@@ -274,13 +236,9 @@ class _DeploymentRun:
 
     def _candidates(self, stage: Stage, ok: dict[str, list[str]]) -> list[str]:
         """The missions a mission stage runs for: those every mission stage before it (its
-        ancestors through ``after``) succeeded for, and that the stage applies to."""
-        ancestors, todo = set(), list(stage.after)
-        while todo:
-            name = todo.pop()
-            if name not in ancestors:
-                ancestors.add(name)
-                todo += registry.get(name).after
+        ancestors through ``after``) that ``ok`` has an entry for succeeded for, and that the
+        stage applies to."""
+        ancestors = registry.ancestors(stage)
         chosen = [m for m in self.summary.missions if all(m in ok[a] for a in ancestors if a in ok)]
         applies = [m for m in chosen if stage.applies(StageContext(self.dep, m))]
         for m in sorted(set(chosen) - set(applies)):
@@ -295,19 +253,20 @@ class _DeploymentRun:
         s = self.summary
         ok: dict[str, list[str]] = {}  # mission stage -> the missions now up to date
         discovered = False
-        for stage in registry.ordered():
-            if stage.scope == "deployment":
-                if not stage.applies(StageContext(self.dep)):
+        for step in registry.steps():
+            if isinstance(step, Stage):  # a deployment stage
+                if not step.applies(StageContext(self.dep)):
                     continue
-                if not self.deployment_stage(stage) and stage.required:
+                if not self.deployment_stage(step) and step.required:
                     return
                 continue
             if not discovered:
                 self.dep.layout.remove_legacy()  # an older version's tree would mix schemas in replay/
                 s.missions, discovered = self.missions(), True
-            ok[stage.name] = self.mission_stage(stage, self._candidates(stage, ok))
-            if stage.shared:  # a failure is reported; the missions go on
-                self.deployment_stage(stage, self.shared, announce=False)
+            self.mission_chain(step, ok)
+            for stage in step:
+                if stage.shared:  # a failure is reported; the missions go on
+                    self.deployment_stage(stage, self.shared, announce=False)
         for m in s.missions_skipped():
             log.info("%s %s: nothing to do", self.dep.name, m)
         lay = self.dep.layout

@@ -130,10 +130,11 @@ class _Deferred:
 
 
 class _Lost:
-    """A task the cluster lost (no worker came back): its result raises, naming why."""
+    """A task the cluster lost (no worker came back): its result raises, naming why; ``future``
+    is the future it stands for."""
 
-    def __init__(self, why: str):
-        self.why = why
+    def __init__(self, why: str, future: Any):
+        self.why, self.future = why, future
 
     def result(self) -> Any:
         raise PipelineError(self.why)
@@ -288,7 +289,7 @@ class Executor:
             errors: list[Exception] = []
             for f in self.as_completed(futures):  # every one waited for (a lost cluster is then closed)
                 try:
-                    results[order[id(f)]] = f.result()
+                    results[order[id(getattr(f, "future", f))]] = f.result()  # a lost task names its future
                 except Exception as exc:  # a failed or lost task (no worker left): raised once all are back
                     errors.append(exc)
                 if hasattr(f, "release"):
@@ -334,7 +335,7 @@ class Executor:
                 log.error("%s; %d task(s) lost", why, len(pending))
                 for f in pending:
                     f.release()
-                yield from (_Lost(why) for _ in pending)
+                yield from (_Lost(why, f) for f in pending)
                 self._close_dask()  # the next stage starts a fresh cluster (local) or reconnects
                 return
 

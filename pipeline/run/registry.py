@@ -15,7 +15,7 @@ calls :func:`register` (``docs/architecture.md``, "How to add a stage").
 from __future__ import annotations
 
 import functools
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -174,6 +174,59 @@ def ordered() -> list[Stage]:
         placed.append(ready[0])
         done.add(ready[0].name)
     return placed
+
+
+def ancestors(stage: Stage) -> set[str]:
+    """The stages ``stage`` comes after, directly or through theirs."""
+    found, todo = set(), list(stage.after)
+    while todo:
+        name = todo.pop()
+        if name not in found:
+            found.add(name)
+            todo += get(name).after
+    return found
+
+
+def steps(stages: Sequence[Stage] | None = None) -> list[Stage | list[Stage]]:
+    """The driver's steps (default: over :func:`ordered`): a deployment stage alone, or a chain of
+    mission stages, which the driver runs without a barrier between them (a mission goes on to
+    its next stage of the chain as soon as it finished the one before).
+
+    A mission stage joins the open chain when every deployment stage it comes after has run
+    before the chain; the deployment stages ordered among the chain's stages run after it (the
+    built-in stages: [simulate], [ingest], aggregate, forecast, [fetch, replay, export, verify],
+    report, og1). A ``shared`` stage ends its chain: its run for the files of no mission comes
+    right after its missions'."""
+    stages = ordered() if stages is None else list(stages)
+    out: list[Stage | list[Stage]] = []
+    chain: list[Stage] = []
+    waiting: list[Stage] = []  # deployment stages ordered among the open chain's
+    run: set[str] = set()  # the deployment stages of the steps so far
+
+    def close() -> None:
+        nonlocal chain, waiting
+        if chain:
+            out.append(chain)
+        out.extend(waiting)
+        run.update(w.name for w in waiting)
+        chain, waiting = [], []
+
+    for stage in stages:
+        if stage.scope == "deployment":
+            if chain:
+                waiting.append(stage)
+            else:
+                out.append(stage)
+                run.add(stage.name)
+            continue
+        needs = {a for a in ancestors(stage) if get(a).scope == "deployment"}
+        if not chain or not needs <= run:
+            close()
+        chain.append(stage)
+        if stage.shared:
+            close()
+    close()
+    return out
 
 
 def names() -> list[str]:

@@ -10,10 +10,11 @@ import sys
 import pytest
 
 from pipeline.run.catalog import ROOT
-from pipeline.run.driver import DEPLOYMENT, DeploymentSummary, RunSummary
+from pipeline.run.summary import DEPLOYMENT, DeploymentSummary, RunSummary
 
-#: the stages of a run of a descriptor that generates its archive
-STAGES = ("simulate", "ingest", "aggregate", "forecast", "fetch", "replay", "export", "report", "verify", "og1")
+#: the stages of a run of a descriptor that generates its archive, in the order their lines come
+#: (the mission stages of a chain as each finishes: pipeline.run.registry.steps)
+STAGES = ("simulate", "ingest", "aggregate", "forecast", "fetch", "replay", "export", "verify", "report", "og1")
 
 
 @pytest.mark.slow
@@ -28,7 +29,7 @@ def test_a_run_prints_one_line_per_stage_progress_and_the_summary(tmp_path):
     err = p.stderr.splitlines()
     stage_lines = [line for line in err if re.fullmatch(r"demo (\w+): .*", line) and " done (" not in line
                    or re.fullmatch(r"demo \w+: done \([\d.]+ s\)", line)]
-    progress = [line for line in err if re.fullmatch(r"demo \w+: \d+/\d+ missions done \(\d+ s\)", line)
+    progress = [line for line in err if re.fullmatch(r"demo [\w+]+: \d+/\d+ tasks done \(\d+ s\)", line)
                 or re.fullmatch(r"\S+ aim \w+: \d+/\d+ batches done \(\d+ s\)", line)]  # inside a mission
     assert [line.split()[1].rstrip(":") for line in stage_lines] == list(STAGES), err
     assert len(err) == len(stage_lines) + len(progress), err  # nothing else on stderr

@@ -27,7 +27,7 @@ from pipeline.ingest import group_by_mission
 from pipeline.io import read_json
 from pipeline.run import run
 from pipeline.run.catalog import ROOT
-from pipeline.run.driver import DEPLOYMENT
+from pipeline.run.summary import DEPLOYMENT
 
 SCENARIO = """
 name = "tiny"
