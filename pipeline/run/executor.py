@@ -15,7 +15,7 @@ HDF5, which is not thread-safe; the ``local`` cluster is made that way).
 Reliability: the ``local`` cluster listens on 127.0.0.1 only, over TLS with credentials made for
 this run (``security=True``: another local user cannot submit code to it), serves no dashboard
 unless asked (``dashboard=True``), and is closed with the executor. Memory is bounded by
-replacing the whole cluster between stages (:meth:`Executor.recycle`), never by restarting
+replacing the whole cluster between the driver's steps (:meth:`Executor.recycle`), never by restarting
 workers while futures are held, so no finished task is lost and recomputed. Every wait has a
 timeout: :meth:`Executor.as_completed` polls, and a cluster that has had no worker for
 :data:`LOST_AFTER_S` seconds fails the tasks it still holds, naming them.
@@ -49,7 +49,8 @@ log = get_logger(__name__)
 SCHEDULERS = ("sync", "threads", "local")
 #: memory of one ``local`` worker before its nanny restarts it (a mission needs well under 1 GB)
 WORKER_MEMORY_LIMIT = "4GiB"
-#: resident memory above which a ``local`` worker is restarted, between stages and between
+#: resident memory above which a ``local`` worker is restarted, between the driver's steps (after a
+#: chain of mission stages, :func:`pipeline.run.registry.steps`) and between
 #: deployments: native libraries keep memory from task to task (rerun-sdk about 2.5 MB per
 #: recording written), so without it a worker's memory grows with the number of missions it has
 #: run rather than with the largest one. Between deployments it is measured after the worker
