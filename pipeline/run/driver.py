@@ -113,7 +113,7 @@ class _DeploymentRun:
         names = [stage.name for stage in chain]
         allowed = {stage.name: set(self._candidates(stage, ok)) for stage in chain}  # as far as stages before tell
         within = {stage.name: [a for a in registry.ancestors(stage) if a in names] for stage in chain}
-        good: dict[str, list[str]] = {n: [] for n in names}
+        good: dict[str, set[str]] = {n: set() for n in names}
         todo = {n: set(allowed[n]) for n in names}  # missions whose outcome at the stage is not known yet
         counts = {n: [0, 0, 0] for n in names}  # tasks run, up to date, failed
         last = [t0]  # when the chain's last stage to finish finished
@@ -121,17 +121,17 @@ class _DeploymentRun:
         def settle(k: int, m: str) -> None:
             """Mission ``m``'s outcome at stage ``k`` is known: a stage with every outcome known is done."""
             stage = chain[k]
-            todo[stage.name].discard(m)
-            if todo[stage.name] or not allowed[stage.name]:
+            if m not in todo[stage.name]:
                 return
-            now = time.perf_counter()
+            todo[stage.name].discard(m)
+            if todo[stage.name]:
+                return
             n_run, n_fresh, n_bad = counts[stage.name]
             if n_run:
-                self.summary.stage_s[stage.name] = self.summary.stage_s.get(stage.name, 0.0) + now - last[0]
+                self._timed(stage.name, last[0])
             console("%s %s: %d mission(s) run, %d up to date%s (%.1f s)", self.dep.name, stage.name, n_run - n_bad,
-                    n_fresh, f", {n_bad} FAILED" if n_bad else "", now - last[0] if n_run else 0.0)
-            last[0] = now
-            allowed[stage.name] = set()  # said once
+                    n_fresh, f", {n_bad} FAILED" if n_bad else "", time.perf_counter() - last[0] if n_run else 0.0)
+            last[0] = time.perf_counter()
 
         def next_task(m: str, k: int) -> list[tuple[int, StageContext, Any]]:
             """The first stage from ``k`` on that mission ``m`` must run (none when the rest of
@@ -147,7 +147,7 @@ class _DeploymentRun:
                 planned = self.manifest.plan(stage.name, stage.inputs(ctx), stage.params(ctx), self.hashes)
                 if self.manifest.fresh(m, stage.name, planned, self.hashes, check_content=stage.check_content):
                     self.summary.skipped.setdefault(stage.name, []).append(m)
-                    good[stage.name].append(m)
+                    good[stage.name].add(m)
                     counts[stage.name][1] += 1
                     settle(k, m)
                     continue
@@ -158,9 +158,9 @@ class _DeploymentRun:
             futures = self.executor.submit_all(stages.run_task, [(chain[k], ctx) for k, ctx, _ in tasks])
             return dict(zip(futures, tasks))
 
-        n_tasks = 0
         with self.executor.holding():  # no recycling of the cluster under these futures
             pending = submit([t for m in self.summary.missions for t in next_task(m, 0)])
+            # progress over an endless iterator, advanced by one per finished task
             bar = progress(iter(int, 1), desc=f"{self.dep.name} {'+'.join(names)}",
                            total=sum(len(v) for v in todo.values()), unit="tasks")
             while pending:
@@ -178,11 +178,10 @@ class _DeploymentRun:
                     self.manifest.record(m, stage.name, planned, outputs, self.hashes, seconds=res.seconds,
                                          error=res.error, info=res.info)
                     counts[stage.name][0] += 1
-                    n_tasks += 1
                     next(bar)
                     if res.ok:
                         self.summary.ran.setdefault(stage.name, []).append(m)
-                        good[stage.name].append(m)
+                        good[stage.name].add(m)
                     else:
                         counts[stage.name][2] += 1
                         self.summary.failed[m] = f"{stage.name}: {res.error}"
@@ -197,10 +196,10 @@ class _DeploymentRun:
                 pending.update(added)
             getattr(bar, "close", lambda: None)()
         self.hashes.save()
-        if n_tasks:
+        if any(n_run for n_run, _, _ in counts.values()):
             self.executor.recycle()  # memory stays bounded by the largest mission, not their number
         for stage in chain:
-            ok[stage.name] = [m for m in self.summary.missions if m in set(good[stage.name])]
+            ok[stage.name] = [m for m in self.summary.missions if m in good[stage.name]]
 
     def prune(self, current: Collection[str]) -> None:
         """Forget missions that left the archive and delete what they wrote."""
