@@ -1,13 +1,16 @@
-"""Atomic writes: every output appears at its final path complete, or not at all."""
+"""Atomic writes: every output appears at its final path complete, or not at all; the process's
+one lock on NetCDF work (:data:`NETCDF_LOCK`)."""
 
 from __future__ import annotations
 
 import contextlib
+import functools
 import hashlib
 import json
 import os
 import tempfile
-from collections.abc import Iterator
+import threading
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import numpy as np
@@ -20,6 +23,24 @@ from pipeline.errors import CorruptFileError
 
 _UMASK = os.umask(0)
 os.umask(_UMASK)
+
+#: held for all NetCDF work of the process (opening, reading, writing, closing files through
+#: xarray or netCDF4): neither netCDF-C nor HDF5 is thread-safe, netCDF4-python releases the GIL
+#: in its calls, and xarray's own lock leaves its opens unguarded (pydata/xarray#9779), so two
+#: mission stages in threads of one process (the ``threads`` scheduler) crashed the process
+#: when both opened or wrote a file. Re-entrant; taken by :func:`netcdf_locked` functions.
+NETCDF_LOCK = threading.RLock()
+
+
+def netcdf_locked(fn: Callable) -> Callable:
+    """``fn`` run holding :data:`NETCDF_LOCK` (a function that does NetCDF I/O)."""
+
+    @functools.wraps(fn)
+    def locked(*args, **kwargs):
+        with NETCDF_LOCK:
+            return fn(*args, **kwargs)
+
+    return locked
 
 
 @contextlib.contextmanager

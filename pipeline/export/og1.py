@@ -30,7 +30,7 @@ import pandas as pd
 
 from pipeline import __version__
 from pipeline.errors import ExportError
-from pipeline.io import atomic_path, read_table
+from pipeline.io import atomic_path, netcdf_locked, read_table
 from pipeline.layout import DeploymentLayout, dac_current_file, og1_file
 from pipeline.ingest.firmware import published_current
 from pipeline.schema import NAVIGATION, REPLAY, SURFACINGS, VOCABULARY, utc_ns
@@ -171,6 +171,7 @@ def _og1_vocab(name: str) -> dict[str, str]:
     raise KeyError(name)
 
 
+@netcdf_locked
 def write_og1(out_dir: Path, deployment: str, glider: str, nav: pd.DataFrame, surf: pd.DataFrame,
               rep: pd.DataFrame, metadata: Mapping[str, str] | None = None) -> Path:
     """Write one glider's OG1 1.0 trajectory file ``out_dir/<id>.nc`` (atomically; an older file of
@@ -274,6 +275,7 @@ def write_og1(out_dir: Path, deployment: str, glider: str, nav: pd.DataFrame, su
     return path
 
 
+@netcdf_locked
 def write_dac_current(path: Path, glider: str, surf: pd.DataFrame) -> Path:
     """Write one glider's depth-averaged currents in the IOOS Glider DAC ``u, v, time_uv, lat_uv,
     lon_uv`` convention (one value per surfacing with a published current and a previous dive)."""

@@ -24,6 +24,7 @@ from numba import njit
 
 import xarray as xr
 
+from pipeline.io import netcdf_locked
 from pipeline.ocean.base import BELOW_BOTTOM, LAND, OK, OUTSIDE_DEPTH, OUTSIDE_SPACE, OUTSIDE_TIME, Coverage, Sample
 from pipeline.ocean.product import Box, ProductMetadata
 from pipeline.ocean.sampler import CurvilinearGrid, corners_all
@@ -82,6 +83,7 @@ class GriddedReader:
         self.attrs = {"source": self.name, "kind": self.meta.kind, "variables": list(self.meta.variables),
                       "levels_cut": self.meta.levels_cut, **self.attrs}
         self._whole: tuple[np.ndarray, np.ndarray, np.ndarray] | None | bool = None
+        self.load, self.close = netcdf_locked(self.load), netcdf_locked(self.close)  # they read the files
 
     def subset(self, box: Box, times: slice, max_depth_m: float) -> xr.Dataset:
         """The source over the index ``box`` (j0, j1, i0, i1, inclusive), the snapshots ``times``

@@ -17,6 +17,7 @@ import xarray as xr
 
 from pipeline.config import OceanSourceSpec
 from pipeline.errors import ConfigError, OceanDataError
+from pipeline.io import netcdf_locked
 from pipeline.ocean import product
 from pipeline.ocean.product import SubsettableReader
 from pipeline.ocean.remote import is_remote, set_timeout, with_retries
@@ -111,6 +112,7 @@ def _file_times(path: str) -> np.ndarray:
     return _FILE_TIMES[key]
 
 
+@netcdf_locked
 def _read_file_times(path: str) -> np.ndarray:
     with netCDF4.Dataset(path) as nc:
         name = _time_name(nc.variables, path)
@@ -142,6 +144,7 @@ def files_for_times(paths: Sequence[str], t0: np.datetime64, t1: np.datetime64) 
 LOAD_WHOLE_BYTES = 128 * 2**20
 
 
+@netcdf_locked
 def open_dataset(paths: Sequence[str], what: str, retry: bool = True) -> xr.Dataset:
     """Open one or several NetCDF files/URLs lazily (times undecoded), with retries of remote
     opens unless ``retry`` is False (the caller retries a larger step)."""
@@ -177,6 +180,7 @@ def open_dataset(paths: Sequence[str], what: str, retry: bool = True) -> xr.Data
     return with_retries(opener, what) if retry else opener()
 
 
+@netcdf_locked
 def reader_from_dataset(ds: xr.Dataset, name: str, kind: str | None = None,
                         options: dict | None = None) -> SubsettableReader:
     """The reader of the product ``kind`` (detected from the variables when None) over ``ds``."""
@@ -184,6 +188,7 @@ def reader_from_dataset(ds: xr.Dataset, name: str, kind: str | None = None,
     return found.open(ds, name, options)
 
 
+@netcdf_locked
 def open_reader(source: str | Path | OceanSourceSpec | xr.Dataset, kind: str | None = None,
                 options: dict | None = None) -> SubsettableReader:
     """Open an ocean source for sampling.

@@ -56,6 +56,7 @@ class FetchResult:
     not_covered: dict[str, list[dict]] = field(default_factory=dict)
 
 
+@io.netcdf_locked  # open, subset, read and write: all NetCDF I/O
 def _fetch_real(spec: OceanSourceSpec, seg: pd.DataFrame, cache_dir: Path, mission: str, params: ReplayParams):
     t0, t1 = utc_ns(seg["start_time_utc"]).min(), utc_ns(seg["end_time_utc"]).max()
     until = plan.flight_window(seg, params)["until"]

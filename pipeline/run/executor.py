@@ -9,8 +9,9 @@ cluster starts on the first ``submit`` only: a run with nothing to do starts not
 process (starting a cluster and importing the stage in its workers would cost more than the task:
 a re-run after one mission changed starts no cluster). Workers of
 a ``tcp://`` cluster must see the same file system paths as the driver, have this package
-installed, and run one thread each (``dask worker --nthreads 1``: the stages read NetCDF through
-HDF5, which is not thread-safe; the ``local`` cluster is made that way).
+installed, and run one thread each (``dask worker --nthreads 1``: the report's figures are drawn
+with matplotlib, which is not thread-safe, and the NetCDF work of a process takes turns,
+``pipeline.io.NETCDF_LOCK``; the ``local`` cluster is made that way).
 
 Reliability: the ``local`` cluster listens on 127.0.0.1 only, over TLS with credentials made for
 this run (``security=True``: another local user cannot submit code to it), serves no dashboard

@@ -26,6 +26,7 @@ import numpy as np
 
 from pipeline import PROJECT_ROOT
 from pipeline.errors import ConfigError
+from pipeline.io import netcdf_locked
 from pipeline.ocean.base import AnalyticField, Coverage, Sample
 from pipeline.ocean.gridded import GriddedReader
 
@@ -47,6 +48,7 @@ def resolve(path: str) -> Path:
     return p
 
 
+@netcdf_locked
 def median_cell_m(path: str) -> float:
     """Median grid spacing of the file's water points (m, from its ``pm``/``pn``)."""
     import xarray as xr
@@ -72,6 +74,7 @@ def _low_pass(ds, sigma_cells: float):
 
 
 @functools.lru_cache(maxsize=8)
+@netcdf_locked
 def reader(path: str, smooth_km: float, lat_deg: tuple[float, float], lon_deg: tuple[float, float]) -> GriddedReader:
     """The ROMS reader of ``path`` (``smooth_km`` > 0: of its low-pass, filtered on the whole
     grid) cut to the box ``lat_deg`` x ``lon_deg`` widened by :data:`MARGIN_DEG` (the reader

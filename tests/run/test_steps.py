@@ -71,10 +71,11 @@ def chained():
         registry.unregister(s.name)
 
 
-def test_a_mission_goes_on_to_its_next_stage_while_another_is_still_in_the_stage_before(tmp_path, chained):
+@pytest.mark.parametrize("scheduler", ["local", "threads"])
+def test_a_mission_goes_on_to_its_next_stage_while_another_is_still_in_the_stage_before(tmp_path, chained, scheduler):
     (tmp_path / "tiny.toml").write_text(SCENARIO)
     (tmp_path / "desc.toml").write_text(DESCRIPTOR)
-    s = run([tmp_path / "desc.toml"], scheduler="local", n_workers=2)  # threads: HDF5 is not thread-safe
+    s = run([tmp_path / "desc.toml"], scheduler=scheduler, n_workers=2)
     assert s.ok, s.render()
     dep = tmp_path / "out" / "tiny"
     missions = sorted(p.stem for p in (dep / "t_wait").glob("*.json"))
