@@ -74,6 +74,15 @@ WORKER_START = "forkserver"
 #: the catalog peaked 195 MiB higher for 1.6 s less). A module that fails to import there is
 #: imported by the worker when a task needs it
 WORKER_PRELOAD = ("distributed", "numpy", "pandas", "pyarrow.parquet", "numba", "netCDF4", "pyproj")
+#: environment variables dask sets before it starts a worker process
+#: (``distributed.nanny.pre-spawn-environ``) that a ``local`` cluster does not set: glibc's
+#: ``MALLOC_TRIM_THRESHOLD_`` (65536 by dask's default) also fixes its mmap threshold, so every
+#: array of 128 KiB or more is a fresh mmap whose pages fault in again (the replay's flight
+#: arrays): 30 fleet missions replayed on 2 workers in 27.2 s with it, 15.7 s without, as fast as
+#: in threads of one process (14.4 s). Memory stays bounded without it: a worker gives its freed
+#: heap back after each task (:func:`_then_trim`) and the executor replaces workers above
+#: RECYCLE_RSS_BYTES between steps
+WORKER_ENV_DROPPED = ("MALLOC_TRIM_THRESHOLD_",)
 #: how often a wait for tasks looks at the cluster's health (s)
 POLL_S = 5.0
 #: a cluster without any worker for this long has lost the tasks it holds (s)
@@ -142,12 +151,30 @@ class _Lost:
         raise PipelineError(self.why)
 
 
+def trim_heap() -> None:
+    """Hand the heap this process freed back to the OS (glibc's ``malloc_trim``; a few ms)."""
+    import ctypes
+
+    try:
+        ctypes.CDLL("libc.so.6").malloc_trim(0)
+    except (OSError, AttributeError):  # not glibc: the memory stays with the allocator
+        pass
+
+
+def _then_trim(fn: Callable, *args: Any) -> Any:
+    """``fn(*args)`` on a worker, then :func:`trim_heap`: what a task freed does not stay in the
+    worker's heap while the next one runs (the heap grows to the largest arrays a task used)."""
+    try:
+        return fn(*args)
+    finally:
+        trim_heap()
+
+
 def released_rss(drop_caches: bool = True) -> int:
     """In this process (a worker, or the driver between deployments): collect garbage and hand
     the freed heap back to the OS (glibc's ``malloc_trim``); returns the resident memory then
     (bytes). ``drop_caches``: first drop the caches kept for the next mission (the UKF's depth
     nodes; between deployments, not between the stages of one)."""
-    import ctypes
     import gc
     import sys
 
@@ -157,10 +184,7 @@ def released_rss(drop_caches: bool = True) -> int:
     if ukf is not None and drop_caches:
         ukf.clear_node_cache()
     gc.collect()
-    try:
-        ctypes.CDLL("libc.so.6").malloc_trim(0)
-    except (OSError, AttributeError):  # not glibc: the memory stays with the allocator
-        pass
+    trim_heap()
     return psutil.Process().memory_info().rss
 
 
@@ -224,8 +248,11 @@ class Executor:
                     logging.getLogger(name).setLevel(logging.WARNING)
                 if self.scheduler == "local":
                     # a runaway mission is killed by its nanny and fails after one retry; the others go on
+                    env = {k: v for k, v in dask.config.get("distributed.nanny.pre-spawn-environ", {}).items()
+                           if k not in WORKER_ENV_DROPPED}
                     conf = {"distributed.scheduler.allowed-failures": 1,
-                            "distributed.worker.multiprocessing-method": _worker_start()}
+                            "distributed.worker.multiprocessing-method": _worker_start(),
+                            "distributed.nanny.pre-spawn-environ": env}
                     if not self.dashboard:
                         conf["distributed.scheduler.http.routes"] = []
                     with dask.config.set(conf):
@@ -260,7 +287,7 @@ class Executor:
         self._start()
         if self._pool is not None:
             return self._pool.submit(fn, *args)
-        return self._client.submit(fn, *args, pure=False)
+        return self._client.submit(_then_trim, fn, *args, pure=False)
 
     def submit_all(self, fn: Callable, calls: Iterable[tuple]) -> list:
         """``submit(fn, *args)`` for each ``args`` of ``calls``; on ``local``, a lone call while
@@ -285,7 +312,7 @@ class Executor:
             if client is None or len(calls) < 2:
                 return serial_map(fn, calls)
             # ahead of the mission tasks queued by another deployment: the driver waits for these
-            futures = [client.submit(fn, *args, pure=False, priority=1) for args in calls]
+            futures = [client.submit(_then_trim, fn, *args, pure=False, priority=1) for args in calls]
             order = {id(f): i for i, f in enumerate(futures)}
             results: list = [None] * len(calls)
             errors: list[Exception] = []
