@@ -116,6 +116,21 @@ def test_executor_results(scheduler):
         assert sorted(f.result() for f in ex.as_completed(futs)) == [0, 1, 4, 9, 16]
 
 
+def _worker_env() -> str | None:
+    import os
+
+    return os.environ.get("MALLOC_TRIM_THRESHOLD_")
+
+
+def test_local_workers_start_without_dask_malloc_trim_threshold(monkeypatch):
+    """dask's default MALLOC_TRIM_THRESHOLD_ fixes glibc's mmap threshold in its workers (every
+    large array a fresh mapping: a replay took 1.7x the CPU); a ``local`` cluster drops it."""
+    monkeypatch.delenv("MALLOC_TRIM_THRESHOLD_", raising=False)
+    with Executor("local", n_workers=1) as ex:
+        futs = [ex.submit(_worker_env), ex.submit(_worker_env)]
+        assert [f.result() for f in ex.as_completed(futs)] == [None, None]
+
+
 def test_sync_executor_runs_lazily_in_order():
     seen = []
     with Executor("sync") as ex:
