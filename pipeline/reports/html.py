@@ -195,18 +195,18 @@ def _replay_links(layout: DeploymentLayout, mission: str, page: Path) -> list[st
 
 def _segments_table(rows: pd.DataFrame) -> str:
     header = [h for _, h, _ in SEGMENT_COLUMNS]
-    body = []
-    for _, r in rows.sort_values("segment_id").iterrows():
-        cells = []
-        for col, _, digits in SEGMENT_COLUMNS:
-            v = r[col]
-            if digits is None:
-                text = pd.Timestamp(v).strftime("%Y-%m-%d %H:%M:%S") if col.endswith("_utc") and pd.notna(v) else \
-                    ("" if pd.isna(v) else str(v))
-                cells.append(_e(text))
-            else:
-                cells.append(_e(_num(float(v) * _SCALE.get(col, 1.0), digits)))
-        body.append(cells)
+    rows = rows.sort_values("segment_id")
+    columns = []  # the cells column by column (a row at a time costs a Series per row)
+    for col, _, digits in SEGMENT_COLUMNS:
+        values = rows[col].tolist()
+        if digits is not None:
+            scale = _SCALE.get(col, 1.0)
+            columns.append([_e(_num(float(v) * scale, digits)) for v in values])
+        elif col.endswith("_utc"):
+            columns.append([_e(pd.Timestamp(v).strftime("%Y-%m-%d %H:%M:%S") if pd.notna(v) else "") for v in values])
+        else:
+            columns.append([_e("" if pd.isna(v) else str(v)) for v in values])
+    body = [list(cells) for cells in zip(*columns)]
     return _table("Segments of the mission (click a column header to sort).", header, body, sortable=True, raw=True)
 
 
