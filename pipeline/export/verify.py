@@ -13,7 +13,6 @@ import shutil
 import subprocess
 import sys
 from collections.abc import Sequence
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from pipeline.errors import ExportError
@@ -22,8 +21,6 @@ from pipeline.export.formats import for_file, formats, resolve
 _VERIFIED = re.compile(r"(\d+) files? verified without error")
 #: seconds one check may take
 TIMEOUT_S = 300
-#: checks run at once by :func:`verify` (each runs the CLI as a process of its own)
-CONCURRENT_CHECKS = 2
 
 
 def rerun_cli() -> str:
@@ -94,12 +91,7 @@ def verify(paths: Sequence[Path]) -> list[str]:
     list of str
         One message per failing file, naming it, the check and the CLI's last lines.
     """
-    paths = [Path(p) for p in paths]
-    if len(paths) < 2:
-        return [p for p in map(_check, paths) if p]
-    # each check is a CLI process of its own: they run side by side (a mission's .rrd and .mcap)
-    with ThreadPoolExecutor(min(len(paths), CONCURRENT_CHECKS)) as pool:
-        return [p for p in pool.map(_check, paths) if p]
+    return [p for p in (_check(Path(path)) for path in paths) if p]
 
 
 def replay_files(root: Path) -> list[Path]:
