@@ -6,6 +6,7 @@ child process, whose crash the test then reports instead of dying with it."""
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 import textwrap
@@ -48,6 +49,7 @@ _CHILD = textwrap.dedent("""
 
 
 def test_netcdf_writes_and_reads_from_several_threads_do_not_crash(tmp_path):
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "PYTHONFAULTHANDLER": "1"}
     proc = subprocess.run([sys.executable, "-c", _CHILD, str(tmp_path)], cwd=ROOT, capture_output=True, text=True,
-                          timeout=300, env={"PYTHONPATH": str(ROOT), "PYTHONFAULTHANDLER": "1", "PATH": "/usr/bin:/bin"})
+                          timeout=300, env=env)
     assert proc.returncode == 0 and proc.stdout.strip() == "ok", (proc.returncode, proc.stderr[-3000:])
