@@ -151,6 +151,10 @@ class _Lost:
         raise PipelineError(self.why)
 
 
+#: whether :func:`released_rss` froze this process's surviving objects (once per process)
+_FROZEN = False
+
+
 def trim_heap() -> None:
     """Hand the heap this process freed back to the OS (glibc's ``malloc_trim``; a few ms)."""
     import ctypes
@@ -174,16 +178,27 @@ def released_rss(drop_caches: bool = True) -> int:
     """In this process (a worker, or the driver between deployments): collect garbage and hand
     the freed heap back to the OS (glibc's ``malloc_trim``); returns the resident memory then
     (bytes). ``drop_caches``: first drop the caches kept for the next mission (the UKF's depth
-    nodes; between deployments, not between the stages of one)."""
+    nodes; between deployments, not between the stages of one).
+
+    The first call also freezes what survives its collection (``gc.freeze``): by then the process
+    has imported the libraries it runs, objects that live as long as it does, and later
+    collections (this one between deployments, and Python's own) no longer walk them: a full
+    collection of a driver or worker took 80-100 ms, most of the time between two deployments.
+    Frozen objects are still freed when no reference to them is left; only a reference cycle
+    among them would never be."""
     import gc
     import sys
 
     import psutil
 
+    global _FROZEN
     ukf = sys.modules.get("pipeline.replay.ukf")  # imported only where a replay ran
     if ukf is not None and drop_caches:
         ukf.clear_node_cache()
     gc.collect()
+    if not _FROZEN:
+        gc.freeze()
+        _FROZEN = True
     trim_heap()
     return psutil.Process().memory_info().rss
 
