@@ -29,7 +29,8 @@ from pipeline.io import remove_stale_tmp
 from pipeline.log import console, get_logger, progress, run_log
 from pipeline.run import registry, stages
 from pipeline.run.catalog import Deployment, find_descriptors, load_descriptor
-from pipeline.run.executor import IN_PROCESS, Executor, released_rss
+from pipeline.run.executor import IN_PROCESS, Executor
+from pipeline.run.memory import released_rss
 from pipeline.run.lock import deployment_lock
 from pipeline.run.manifest import HashCache, Manifest
 from pipeline.run.registry import Stage, StageContext

@@ -44,6 +44,7 @@ import dask
 
 from pipeline.errors import ConfigError, PipelineError
 from pipeline.log import PROGRESS_TOPIC, adopt, console, get_logger
+from pipeline.run.memory import released_rss, then_trim
 from pipeline.run.registry import serial_map
 
 log = get_logger(__name__)
@@ -80,8 +81,8 @@ WORKER_PRELOAD = ("distributed", "numpy", "pandas", "pyarrow.parquet", "numba", 
 #: array of 128 KiB or more is a fresh mmap whose pages fault in again (the replay's flight
 #: arrays): 30 fleet missions replayed on 2 workers in 27.2 s with it, 15.7 s without, as fast as
 #: in threads of one process (14.4 s). Memory stays bounded without it: a worker gives its freed
-#: heap back after each task (:func:`_then_trim`) and the executor replaces workers above
-#: RECYCLE_RSS_BYTES between steps
+#: heap back after each task (:func:`pipeline.run.memory.then_trim`) and the executor replaces
+#: workers above RECYCLE_RSS_BYTES between steps
 WORKER_ENV_DROPPED = ("MALLOC_TRIM_THRESHOLD_",)
 #: how often a wait for tasks looks at the cluster's health (s)
 POLL_S = 5.0
@@ -149,58 +150,6 @@ class _Lost:
 
     def result(self) -> Any:
         raise PipelineError(self.why)
-
-
-#: whether :func:`released_rss` froze this process's surviving objects (once per process)
-_FROZEN = False
-
-
-def trim_heap() -> None:
-    """Hand the heap this process freed back to the OS (glibc's ``malloc_trim``; a few ms)."""
-    import ctypes
-
-    try:
-        ctypes.CDLL("libc.so.6").malloc_trim(0)
-    except (OSError, AttributeError):  # not glibc: the memory stays with the allocator
-        pass
-
-
-def _then_trim(fn: Callable, *args: Any) -> Any:
-    """``fn(*args)`` on a worker, then :func:`trim_heap`: what a task freed does not stay in the
-    worker's heap while the next one runs (the heap grows to the largest arrays a task used)."""
-    try:
-        return fn(*args)
-    finally:
-        trim_heap()
-
-
-def released_rss(drop_caches: bool = True) -> int:
-    """In this process (a worker, or the driver between deployments): collect garbage and hand
-    the freed heap back to the OS (glibc's ``malloc_trim``); returns the resident memory then
-    (bytes). ``drop_caches``: first drop the caches kept for the next mission (the UKF's depth
-    nodes; between deployments, not between the stages of one).
-
-    The first call also freezes what survives its collection (``gc.freeze``): by then the process
-    has imported the libraries it runs, objects that live as long as it does, and later
-    collections (this one between deployments, and Python's own) no longer walk them: a full
-    collection of a driver or worker took 80-100 ms, most of the time between two deployments.
-    Frozen objects are still freed when no reference to them is left; only a reference cycle
-    among them would never be."""
-    import gc
-    import sys
-
-    import psutil
-
-    global _FROZEN
-    ukf = sys.modules.get("pipeline.replay.ukf")  # imported only where a replay ran
-    if ukf is not None and drop_caches:
-        ukf.clear_node_cache()
-    gc.collect()
-    if not _FROZEN:
-        gc.freeze()
-        _FROZEN = True
-    trim_heap()
-    return psutil.Process().memory_info().rss
 
 
 class Executor:
@@ -302,7 +251,7 @@ class Executor:
         self._start()
         if self._pool is not None:
             return self._pool.submit(fn, *args)
-        return self._client.submit(_then_trim, fn, *args, pure=False)
+        return self._client.submit(then_trim, fn, *args, pure=False)
 
     def submit_all(self, fn: Callable, calls: Iterable[tuple]) -> list:
         """``submit(fn, *args)`` for each ``args`` of ``calls``; on ``local``, a lone call while
@@ -327,7 +276,7 @@ class Executor:
             if client is None or len(calls) < 2:
                 return serial_map(fn, calls)
             # ahead of the mission tasks queued by another deployment: the driver waits for these
-            futures = [client.submit(_then_trim, fn, *args, pure=False, priority=1) for args in calls]
+            futures = [client.submit(then_trim, fn, *args, pure=False, priority=1) for args in calls]
             order = {id(f): i for i, f in enumerate(futures)}
             results: list = [None] * len(calls)
             errors: list[Exception] = []

@@ -11,7 +11,8 @@ import time
 import pytest
 
 from pipeline.errors import ConfigError, LockedError, PipelineError
-from pipeline.run.executor import Executor, released_rss, resolve_scheduler
+from pipeline.run.executor import Executor, resolve_scheduler
+from pipeline.run.memory import released_rss
 from pipeline.run.lock import deployment_lock
 from pipeline.run.manifest import HashCache, Manifest, code_version, tool_versions
 
@@ -193,7 +194,7 @@ def test_recycle_after_release_keeps_a_warm_worker_and_replaces_one_holding_more
 
 def test_released_rss_drops_the_node_cache():
     import pipeline.replay.ukf as ukf
-    from pipeline.run.executor import released_rss
+    from pipeline.run.memory import released_rss
 
     ukf.segment_ellipses([800.0], 33.3, pitch_deg=26.0, speed_mps=0.25)
     assert ukf._NODES
