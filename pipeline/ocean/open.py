@@ -188,7 +188,6 @@ def reader_from_dataset(ds: xr.Dataset, name: str, kind: str | None = None,
     return found.open(ds, name, options)
 
 
-@netcdf_locked
 def open_reader(source: str | Path | OceanSourceSpec | xr.Dataset, kind: str | None = None,
                 options: dict | None = None) -> SubsettableReader:
     """Open an ocean source for sampling.

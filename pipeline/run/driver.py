@@ -51,8 +51,11 @@ class _DeploymentRun:
         self.sources: dict[str, tuple[Path, ...]] = {}
         self.shared: tuple[Path, ...] = ()
 
-    def _timed(self, stage: str, t0: float) -> None:
-        self.summary.stage_s[stage] = self.summary.stage_s.get(stage, 0.0) + time.perf_counter() - t0
+    def _timed(self, stage: str, t0: float) -> float:
+        """Add the wall time since ``t0`` to the stage's; returns the time it ended at."""
+        now = time.perf_counter()
+        self.summary.stage_s[stage] = self.summary.stage_s.get(stage, 0.0) + now - t0
+        return now
 
     def _declared(self, stage: Stage, ctx: StageContext, written: Sequence[Path]) -> list[Path]:
         """The stage's declared outputs; a warning names what it wrote beyond them (a change to
@@ -128,11 +131,10 @@ class _DeploymentRun:
             if todo[stage.name]:
                 return
             n_run, n_fresh, n_bad = counts[stage.name]
-            if n_run:
-                self._timed(stage.name, last[0])
+            now = self._timed(stage.name, last[0]) if n_run else time.perf_counter()
             console("%s %s: %d mission(s) run, %d up to date%s (%.1f s)", self.dep.name, stage.name, n_run - n_bad,
-                    n_fresh, f", {n_bad} FAILED" if n_bad else "", time.perf_counter() - last[0] if n_run else 0.0)
-            last[0] = time.perf_counter()
+                    n_fresh, f", {n_bad} FAILED" if n_bad else "", now - last[0] if n_run else 0.0)
+            last[0] = now
 
         def next_task(m: str, k: int) -> list[tuple[int, StageContext, Any]]:
             """The first stage from ``k`` on that mission ``m`` must run (none when the rest of
